@@ -1,0 +1,68 @@
+//! Loading and validating the input files.
+//!
+//! Syntax and type errors come from serde with the JSON path of the field
+//! (`serde_path_to_error`); semantic checks ([`validate`]) report every problem at once,
+//! each with its path, its value and what was expected.
+
+pub mod model;
+pub mod scenario;
+mod validate;
+
+pub use model::ModelConfig;
+pub use scenario::ScenarioConfig;
+pub use validate::{validate_model, validate_scenario};
+
+use crate::error::{ConfigError, Issue};
+use serde::de::DeserializeOwned;
+use std::path::Path;
+
+/// The schema version this build reads.
+pub const SCHEMA_VERSION: u32 = 1;
+
+/// The default model, embedded so `dieselsim run` works with no files.
+pub const DEFAULT_MODEL_JSON: &str = include_str!("../../models/mwm_tbrhs518s.json");
+/// The default scenario (10→75 % load at 1180 rpm, 20 s).
+pub const DEFAULT_SCENARIO_JSON: &str = include_str!("../../scenarios/load_10_75_1180rpm.json");
+
+/// Parse JSON text into `T`, giving the JSON path of the first syntax or type error.
+pub fn parse_json<T: DeserializeOwned>(text: &str, file: &str) -> Result<T, ConfigError> {
+    let de = &mut serde_json::Deserializer::from_str(text);
+    serde_path_to_error::deserialize(de).map_err(|e| {
+        let path = e.path().to_string();
+        let inner = e.into_inner();
+        let path = if path.is_empty() || path == "." { "(root)".to_string() } else { path };
+        ConfigError { file: file.to_string(), issues: vec![Issue { path, message: inner.to_string() }] }
+    })
+}
+
+/// Read a file to a string with a clear error.
+pub fn read_text(path: &Path) -> Result<String, ConfigError> {
+    std::fs::read_to_string(path).map_err(|e| ConfigError {
+        file: path.display().to_string(),
+        issues: vec![Issue { path: "(file)".into(), message: format!("cannot read the file: {e}") }],
+    })
+}
+
+/// Parse and validate a model from JSON text.
+pub fn model_from_str(text: &str, file: &str) -> Result<ModelConfig, ConfigError> {
+    let m: ModelConfig = parse_json(text, file)?;
+    let issues = validate_model(&m);
+    if issues.is_empty() { Ok(m) } else { Err(ConfigError { file: file.to_string(), issues }) }
+}
+
+/// Parse and validate a scenario from JSON text.
+pub fn scenario_from_str(text: &str, file: &str) -> Result<ScenarioConfig, ConfigError> {
+    let s: ScenarioConfig = parse_json(text, file)?;
+    let issues = validate_scenario(&s);
+    if issues.is_empty() { Ok(s) } else { Err(ConfigError { file: file.to_string(), issues }) }
+}
+
+/// Load and validate a model file.
+pub fn load_model(path: &Path) -> Result<ModelConfig, ConfigError> {
+    model_from_str(&read_text(path)?, &path.display().to_string())
+}
+
+/// Load and validate a scenario file.
+pub fn load_scenario(path: &Path) -> Result<ScenarioConfig, ConfigError> {
+    scenario_from_str(&read_text(path)?, &path.display().to_string())
+}

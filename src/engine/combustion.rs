@@ -1,0 +1,152 @@
+//! Combustion in one cylinder: ignition delay as an integral, then Whitehouse–Way
+//! (preparation + reaction) or Watson double-Wiebe burning (physics.md §5).
+//!
+//! In an IDI engine all fuel is injected into the prechamber. Burning starts there; as the
+//! prechamber's oxygen is used up the burning moves to the main chamber (the jet of
+//! burning prechamber gas): the share burned in the prechamber is its oxygen mass fraction
+//! relative to fresh air, and the reaction sees the share-weighted O2 partial pressure and
+//! temperature of both chambers. This is the "single combustion law with the fuel burned
+//! split by where the oxygen is" of physics.md §2.3.
+
+use super::build::{CombustionModel, Engine};
+use super::events::CylModes;
+use super::layout::cyl;
+use super::rhs::Gas;
+use crate::physics::combustion::{
+    IgnitionDelay, IgnitionDelayCorrelation, WatsonWiebe, WhitehouseWay, oxygen_partial_pressure,
+};
+use crate::physics::soft_clamp;
+use crate::scalar::{Scalar, smoothstep};
+
+/// Rates of one cylinder's combustion states.
+pub struct CombustionRates<S> {
+    /// Fuel preparation rate [kg/s].
+    pub prep: S,
+    /// Fuel burn rate [kg/s].
+    pub burn: S,
+    /// Ignition-delay integral rate [1/s].
+    pub ign_rate: S,
+    /// Rate of the crank angle since ignition [rad/s].
+    pub burn_angle_rate: S,
+    /// Share of the burn in the prechamber [-] (0 for DI).
+    pub pc_share: S,
+    /// Radiation weight: 1 after ignition, 0 before [-].
+    pub radiation_gate: S,
+}
+
+/// Width of the smooth ignition gate in units of the delay integral: burning ramps up
+/// while the Livengood–Wu integral goes from 1 to 1.02.
+const IGN_GATE: f64 = 0.02;
+
+impl Engine {
+    /// The ignition-delay model of this engine.
+    pub fn ignition_delay(&self) -> IgnitionDelay {
+        let correlation = match self.ign_correlation.as_str() {
+            "wolfer" => IgnitionDelayCorrelation::Wolfer,
+            "watson" => IgnitionDelayCorrelation::Watson,
+            "assanis" => IgnitionDelayCorrelation::Assanis,
+            _ => IgnitionDelayCorrelation::HardenbergHase,
+        };
+        IgnitionDelay { correlation, cetane_number: self.cetane, multiplier: self.ign_multiplier }
+    }
+
+    /// Whitehouse–Way constants of this engine.
+    pub fn whitehouse_way(&self) -> WhitehouseWay {
+        WhitehouseWay {
+            k_prep: self.ww.k_prep,
+            x_exp: self.ww.x_exp,
+            m_o2_exp: self.ww.o2_exp,
+            k_react: self.ww.k_react,
+            act_temp_k: self.ww.act_temp_k,
+            ..WhitehouseWay::default()
+        }
+    }
+
+    /// O2 partial pressure of a gas [Pa].
+    fn p_o2<S: Scalar>(&self, g: &Gas<S>) -> S {
+        let y = self.gas.mass_fractions(g.x);
+        oxygen_partial_pressure(g.p, y[0], self.gas.molar_mass(g.x))
+    }
+
+    /// Combustion rates of cylinder block `yc` (its `cyl.*` states) with modes `m`; `zone`
+    /// is where the fuel is injected (prechamber, or the main chamber for DI).
+    pub fn combustion_rates<S: Scalar>(
+        &self,
+        yc: &[S],
+        m: &CylModes,
+        zone: &Gas<S>,
+        mc: &Gas<S>,
+        omega: S,
+    ) -> CombustionRates<S> {
+        let ign = yc[cyl::IGN];
+        let mean_piston_speed = omega * (self.geom.stroke / std::f64::consts::PI);
+        // Overall trapped equivalence ratio of the cycle (for the correlations that use it).
+        let trapped = mc.m.re() + if self.idi { zone.m.re() } else { 0.0 };
+        let phi_zone = S::from(m.fuel_cycle / (trapped * self.gas.f_stoich()).max(1e-12));
+        // Livengood–Wu integral from SOI, at the injection zone's p and T; it stops a little
+        // past 1 so it stays bounded until the next SOI resets it.
+        let ign_rate = if m.ign_active {
+            let rate = self.ignition_delay().livengood_wu_rate(zone.p, zone.t, phi_zone, mean_piston_speed, omega);
+            rate * (S::one() - smoothstep((ign - 1.1) / 0.1))
+        } else {
+            S::zero()
+        };
+        let gate = smoothstep((ign - 1.0) / IGN_GATE);
+        // Where the burning happens (IDI): by the prechamber's oxygen left.
+        let y_air = self.gas.air_mass_fractions()[0];
+        let (share, p_o2, t_burn) = if self.idi {
+            let s = soft_clamp(self.gas.mass_fractions(zone.x)[0] / y_air, 0.0, 1.0, 0.02);
+            let po = self.p_o2(zone) * s + self.p_o2(mc) * (S::one() - s);
+            (s, po, zone.t * s + mc.t * (S::one() - s))
+        } else {
+            (S::zero(), self.p_o2(mc), mc.t)
+        };
+        let injected = yc[cyl::F_INJ];
+        let prepared = yc[cyl::F_PREP];
+        let burned = yc[cyl::F_BURN];
+        match self.combustion {
+            CombustionModel::WhitehouseWay => {
+                let ww = self.whitehouse_way();
+                let m_i = injected - m.inj_at_soi;
+                let m_u = injected - prepared;
+                let m_pu = prepared - burned;
+                let prep = ww.preparation_rate(m_i, m_u, self.p_o2(zone), S::one());
+                let burn = ww.reaction_rate(m_pu, p_o2, t_burn, omega) * gate;
+                CombustionRates {
+                    prep,
+                    burn,
+                    ign_rate,
+                    burn_angle_rate: S::zero(),
+                    pc_share: share,
+                    radiation_gate: gate,
+                }
+            }
+            CombustionModel::Watson => {
+                // Crank angle since ignition drives τ; the delay is the angle from SOI to
+                // ignition (θ − θ_SOI − angle since ignition) over ω.
+                let ww = WatsonWiebe {
+                    a: self.watson.a,
+                    b: self.watson.b,
+                    c: self.watson.c,
+                    duration_deg: self.watson.duration_deg,
+                    ..WatsonWiebe::default()
+                };
+                let angle = yc[cyl::BURN_ANGLE];
+                let dur = ww.duration_deg.to_radians();
+                let tau = angle / dur;
+                let tau_id = self.ignition_delay().tau_s(zone.p, zone.t, phi_zone, mean_piston_speed, omega);
+                let shape = ww.shape(phi_zone, tau_id, omega);
+                let frac_rate = crate::physics::combustion::burn_rate_fraction(tau, &shape) * omega / dur;
+                let burn = frac_rate * m.fuel_cycle * gate;
+                CombustionRates {
+                    prep: burn,
+                    burn,
+                    ign_rate,
+                    burn_angle_rate: omega * gate,
+                    pc_share: share,
+                    radiation_gate: gate,
+                }
+            }
+        }
+    }
+}

@@ -1,0 +1,209 @@
+//! Stateless component laws of the engine network: compressor, aftercooler, turbine,
+//! injection and pump, walls, friction, governor and brake. Each reads gas states and
+//! parameters and returns flows or torques; none owns a state.
+
+use super::Environment;
+use super::build::{Engine, Friction, Wall};
+use super::events::Modes;
+use super::rhs::Gas;
+use crate::config::model::FrictionCfg;
+use crate::error::{ConfigError, Issue};
+use crate::physics::friction::{FmepReference, RezekaHenein};
+use crate::physics::heat_transfer::wall_node_rates;
+use crate::physics::kinematics::CrankGeometry;
+use crate::physics::{smooth_sign, soft_clamp};
+use crate::scalar::{Scalar, c, reg_root};
+use crate::units::{bar, rpm_to_rad_s};
+
+use std::f64::consts::PI;
+
+/// Compressor operating point.
+pub struct CompressorFlow<S> {
+    /// Mass flow into the aftercooler hot side [kg/s] (negative in back-flow).
+    pub mdot: S,
+    /// Outlet total temperature [K].
+    pub t02: S,
+}
+
+/// Linear interpolation in a table `xs` (increasing) → `ys`, clamped at the ends.
+pub fn interp1(xs: &[f64], ys: &[f64], x: f64) -> f64 {
+    if x <= xs[0] {
+        return ys[0];
+    }
+    if x >= xs[xs.len() - 1] {
+        return ys[ys.len() - 1];
+    }
+    let i = xs.partition_point(|&v| v <= x);
+    let t = (x - xs[i - 1]) / (xs[i] - xs[i - 1]);
+    ys[i - 1] + t * (ys[i] - ys[i - 1])
+}
+
+/// Rezeka–Henein constants set so the cycle-mean fmep at the reference speed equals the
+/// model's `fmep_ref_bar` (the way NTUA set them), using a representative fired
+/// pressure curve (compression to 3× boost, Wiebe-like peak ~ 100 bar).
+pub fn calibrated_rezeka_henein(
+    geom: &CrankGeometry,
+    n_cyl: usize,
+    fr: &FrictionCfg,
+    angles: &super::build::EventAngles,
+    vd_total: f64,
+) -> Result<RezekaHenein, ConfigError> {
+    let mut rh = RezekaHenein { bore_m: geom.bore, ..RezekaHenein::default() };
+    let deg = |a: f64| a.to_degrees();
+    rh.valve_train.ivo_deg = deg(angles.ivo);
+    rh.valve_train.ivc_deg = deg(angles.ivc);
+    rh.valve_train.evo_deg = deg(angles.evo);
+    rh.valve_train.evc_deg = deg(angles.evc);
+    // Reference cylinder-pressure samples over 720° (polytropic compression and expansion
+    // with a combustion bump): only the friction *shape* depends on it, the level is set by
+    // the target fmep.
+    let n = 1440;
+    let v_bdc = geom.v_clearance + geom.swept_volume();
+    let p_ivc = 1.6e5;
+    let p_cyl: Vec<f64> = (0..n)
+        .map(|i| {
+            let th = 4.0 * PI * i as f64 / n as f64;
+            let th_c = if th > 2.0 * PI { th - 4.0 * PI } else { th };
+            let v = geom.volume(th_c);
+            let comp = p_ivc * (v_bdc / v).powf(1.35);
+            let bump = 4e6 * (-((th_c - 0.15) / 0.25).powi(2)).exp();
+            if th_c.abs() < PI { comp + bump } else { 1.5e5 }
+        })
+        .collect();
+    let reference = FmepReference {
+        p_cyl: &p_cyl,
+        omega: rpm_to_rad_s(fr.reference_speed_rpm),
+        mu_oil: crate::physics::oil::viscosity_pa_s(crate::physics::oil::OilGrade::Sae30, 363.15),
+        n_cylinders: n_cyl,
+        v_d_total_m3: vd_total,
+        crank_radius_m: 0.5 * geom.stroke,
+        conrod_length_m: geom.conrod,
+        target_fmep_pa: bar(fr.fmep_ref_bar),
+    };
+    rh.calibrate_to_fmep(&reference).map_err(|e| ConfigError {
+        file: "(model)".into(),
+        issues: vec![Issue {
+            path: "friction.fmep_ref_bar".into(),
+            message: format!("cannot set the Rezeka–Henein constants: {e}"),
+        }],
+    })?;
+    Ok(rh)
+}
+
+impl Wall {
+    /// dT/dt of the gas-side and coolant-side nodes [K/s] (physics.md §6.3), with the heat
+    /// capacities divided by `divisor` (> 1 only in the steady-state search).
+    pub fn node_rates<S: Scalar>(&self, q_gas: S, t_wg: S, t_wc: S, t_sink: f64, divisor: f64) -> (S, S) {
+        let (a, b) = wall_node_rates(q_gas, t_wg, t_wc, t_sink, &self.params);
+        (a * divisor, b * divisor)
+    }
+}
+
+impl Engine {
+    /// Dynamic SOI relative to firing TDC [rad] (negative = before TDC) at speed ω [rad/s]:
+    /// −(SOI_ref + advance·(ω − ω_ref)).
+    pub fn soi_local(&self, omega: f64) -> f64 {
+        -(self.soi_btdc + self.soi_advance * (omega - self.soi_ref_omega))
+    }
+
+    /// Fuel per stroke [kg] from the pump map, bilinear in rack fraction and speed
+    /// [rad/s], clamped at the table edges (NTUA: measured Bosch PE-P map).
+    pub fn fuel_per_stroke(&self, rack: f64, omega: f64) -> f64 {
+        let col: Vec<f64> = self.pump_fuel.iter().map(|row| interp1(&self.pump_omega, row, omega)).collect();
+        interp1(&self.pump_rack, &col, rack).max(0.0)
+    }
+
+    /// Injection duration [rad of crank]: proportional to the fuel quantity, at least the minimum.
+    pub fn injection_duration(&self, fuel: f64) -> f64 {
+        (self.inj_dur_ref * fuel / self.inj_fuel_ref).max(self.inj_dur_min)
+    }
+
+    /// Full-load torque at speed ω [N m] (defines "load %").
+    pub fn full_load_torque(&self, omega: f64) -> f64 {
+        interp1(&self.brake.fl_omega, &self.brake.fl_torque, omega)
+    }
+
+    /// Compressor flow from the map at shaft speed ω_tc [rad/s] and pressure ratio `pr`,
+    /// inlet p1 [Pa], T1 [K]: ṁ = ṁ_corr (p1/p_ref)/sqrt(T1/T_ref),
+    /// T02 = T1 (1 + (PR^((γ−1)/γ) − 1)/η) (physics.md §9.1–9.2).
+    pub fn compressor_flow<S: Scalar>(&self, omega_tc: S, pr: S, p1: f64, t1: f64) -> CompressorFlow<S> {
+        let comp = &self.compressor;
+        let theta = t1 / comp.t_ref();
+        let n_corr = omega_tc * (30.0 / PI) / theta.sqrt();
+        let pt = comp.compressor_point(n_corr, pr, &self.extrap);
+        let mdot = pt.mdot_corr * (p1 / comp.p_ref() / theta.sqrt());
+        let gamma = self.gas.gamma(c::<S>(t1), S::zero());
+        let eta = crate::physics::soft_floor(pt.eta, 0.3, 0.05);
+        let psi = pr.powd((gamma - 1.0) / gamma) - 1.0;
+        let t02 = (psi / eta + 1.0) * t1;
+        CompressorFlow { mdot, t02 }
+    }
+
+    /// Aftercooler core flow from the hot side to the intake manifold [kg/s]:
+    /// ṁ = C sqrt(ρ_up) regRoot(Δp) (quadratic loss Δp = ṁ²/(C² ρ), regularised near Δp = 0).
+    pub fn aftercooler_flow<S: Scalar>(&self, cac: &Gas<S>, im: &Gas<S>) -> (S, bool) {
+        let dp = cac.p - im.p;
+        let donor = dp.re() >= 0.0;
+        let rho = if donor { cac.rho } else { im.rho };
+        (rho.sqrt() * reg_root(dp, 50.0) * self.ac.flow_const, donor)
+    }
+
+    /// Aftercooler effectiveness, linear in flow between the zero-flow and reference values,
+    /// held within [0, 1] ("a function of load", 1998 paper).
+    pub fn aftercooler_effectiveness<S: Scalar>(&self, mdot: S) -> S {
+        let e = (mdot / self.ac.mdot_ref) * (self.ac.eff_ref - self.ac.eff_low) + self.ac.eff_low;
+        soft_clamp(e, 0.0, 1.0, 0.01)
+    }
+
+    /// One turbine entry fed by an exhaust branch: (mass flow [kg/s], power [W]).
+    pub fn turbine_flow<S: Scalar>(&self, g: &Gas<S>, p4: f64, omega_tc: S) -> (S, S) {
+        let tp = self.turbine.turbine_entry(g.p, g.t, c(p4), omega_tc, g.cp, g.gamma, &self.extrap);
+        (tp.mdot, tp.power)
+    }
+
+    /// Annand convective coefficient [W/m²/K] for gas `g`, velocity scale [m/s] and
+    /// length scale [m], times the calibration multiplier.
+    pub fn heat_transfer_coefficient<S: Scalar>(&self, g: &Gas<S>, velocity: S, length: f64) -> S {
+        let phi = g.x / (g.x * 0.0 + self.gas.x_stoich());
+        self.annand.h(g.p, g.t, g.r, g.cp, phi, velocity, length) * self.ht_multiplier
+    }
+
+    /// Gas-to-wall heat flow [W]: Annand convection plus radiation while `radiating` (0–1).
+    pub fn wall_heat<S: Scalar>(&self, h: S, area: S, t_gas: S, t_wall: S, radiating: S) -> S {
+        self.annand.heat_flow(h, area, t_gas, t_wall, radiating) * 1.0
+    }
+
+    /// Friction torque of one cylinder [N m] at its crank angle φ from firing TDC.
+    pub fn cylinder_friction<S: Scalar>(&self, phi: S, omega: S, p_cyl: S, dxdth: S, env: &Environment) -> S {
+        match &self.friction {
+            Friction::RezekaHenein(rh) => rh.cylinder_torque(phi, omega, p_cyl, dxdth, env.mu_oil),
+            Friction::MeanFmep { .. } => S::zero(),
+        }
+    }
+
+    /// Engine-level friction torque [N m] (auxiliaries and bearings, or the whole mean fmep).
+    pub fn engine_friction<S: Scalar>(&self, omega: S, env: &Environment) -> S {
+        match &self.friction {
+            Friction::RezekaHenein(rh) => rh.engine_torque(omega, env.mu_oil),
+            Friction::MeanFmep { fmep_ref, slope, omega_ref } => {
+                let fmep = (omega - *omega_ref) * *slope + *fmep_ref;
+                fmep * (self.swept_volume_total() / (4.0 * PI)) * smooth_sign(omega, 0.5)
+            }
+        }
+    }
+
+    /// Brake torque [N m]: T = C1 + L · T_ref (ω/ω_ref)^s, L the (lagged) load fraction.
+    pub fn brake_torque<S: Scalar>(&self, load: S, omega: S, modes: &Modes) -> S {
+        let ratio = crate::physics::pow_pos(omega / modes.brake_ref_omega, self.brake.exponent);
+        load * ratio * modes.brake_ref_torque + self.brake.c1
+    }
+}
+
+impl super::build::GovernorParams {
+    /// Steady rack of the all-speed governor [fraction]: gain·(setting − N), held within the
+    /// idle and full-load stops by a C¹ soft clamp (physics.md §10.1).
+    pub fn steady_rack<S: Scalar>(&self, rpm: S, setting_rpm: f64) -> S {
+        let y = (-rpm + setting_rpm) * self.gain;
+        soft_clamp(y, self.rack_min, self.rack_max, 0.01)
+    }
+}

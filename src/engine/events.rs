@@ -1,0 +1,244 @@
+//! Crank-angle events and the discrete modes they switch.
+//!
+//! Every cylinder has six events per cycle: IVO, IVC, EVO, EVC (valve modes) and SOI, EOI
+//! (injection). They are held as absolute, unwrapped crank angles; the solver sees one
+//! monotone root function `g = θ − θ_next` (θ only increases), which has exactly one zero per
+//! event and cannot re-fire after a reset (diffsol-notes §3.4). After each event the next
+//! occurrence is scheduled a full cycle (4π) later, so every event fires once per cycle.
+
+use super::build::Engine;
+use super::layout::{cyl, gov};
+use std::f64::consts::PI;
+
+/// Kinds of crank-angle event.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum EventKind {
+    /// Intake valve opens.
+    Ivo,
+    /// Intake valve closes.
+    Ivc,
+    /// Exhaust valve opens.
+    Evo,
+    /// Exhaust valve closes.
+    Evc,
+    /// Start of injection: the fuel of the cycle is set from the pump map here.
+    Soi,
+    /// End of injection.
+    Eoi,
+}
+
+impl EventKind {
+    /// All kinds, in table order.
+    pub const ALL: [EventKind; 6] = [Self::Ivo, Self::Ivc, Self::Evo, Self::Evc, Self::Soi, Self::Eoi];
+    /// Short lower-case name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Ivo => "ivo",
+            Self::Ivc => "ivc",
+            Self::Evo => "evo",
+            Self::Evc => "evc",
+            Self::Soi => "soi",
+            Self::Eoi => "eoi",
+        }
+    }
+    fn index(self) -> usize {
+        self as usize
+    }
+}
+
+/// Discrete state of one cylinder.
+#[derive(Clone, Debug)]
+pub struct CylModes {
+    /// Absolute crank angle at which the intake valve opened, while it is open [rad].
+    pub iv_open_at: Option<f64>,
+    /// Absolute crank angle at which the exhaust valve opened, while it is open [rad].
+    pub ev_open_at: Option<f64>,
+    /// Injection under way.
+    pub injecting: bool,
+    /// Injection rate per crank angle [kg/rad].
+    pub inj_rate_per_rad: f64,
+    /// Fuel of the current cycle, set at SOI [kg].
+    pub fuel_cycle: f64,
+    /// Value of the cumulative injected-fuel state at the last SOI [kg].
+    pub inj_at_soi: f64,
+    /// Ignition-delay integral running (set at SOI).
+    pub ign_active: bool,
+    /// Next absolute crank angle of each event kind [rad], indexed by `EventKind as usize`.
+    pub next: [f64; 6],
+}
+
+/// Discrete modes of the whole engine plus the operating-mode switches of the drive loop.
+#[derive(Clone, Debug)]
+pub struct Modes {
+    /// Per cylinder.
+    pub cyl: Vec<CylModes>,
+    /// Steady-state search: crank speed held constant.
+    pub hold_speed: bool,
+    /// Steady-state search: rack held (set between cycles by the speed controller).
+    pub hold_rack: bool,
+    /// Divides wall heat capacities (steady search uses > 1 so walls settle in a few cycles).
+    pub wall_capacity_divisor: f64,
+    /// Divides the turbocharger inertia (steady search uses > 1).
+    pub tc_inertia_divisor: f64,
+    /// Time at which the transient schedules start [s].
+    pub t_transient_start: f64,
+    /// Whether the transient schedules are active.
+    pub transient: bool,
+    /// Governor speed setting before any lever movement [rpm].
+    pub speed_setting0_rpm: f64,
+    /// Brake torque at load fraction 1 and the reference speed [N m].
+    pub brake_ref_torque: f64,
+    /// Reference speed of the brake law [rad/s].
+    pub brake_ref_omega: f64,
+}
+
+/// Wrap `target` forward by whole cycles until it lies after `after` [rad].
+fn next_after(target: f64, after: f64) -> f64 {
+    let four_pi = 4.0 * PI;
+    let k = ((after - target) / four_pi).floor() + 1.0;
+    let mut t = target + k * four_pi;
+    // Guard against round-off putting the new event at (or before) the current angle.
+    while t <= after + 1e-9 {
+        t += four_pi;
+    }
+    t
+}
+
+impl Modes {
+    /// Modes at crank angle `theta0` [rad] for an engine that is not injecting yet.
+    pub fn new(engine: &Engine, theta0: f64) -> Self {
+        let mut cylm = Vec::with_capacity(engine.n_cyl);
+        for c in 0..engine.n_cyl {
+            let ph = engine.phase[c];
+            let mut next = [f64::INFINITY; 6];
+            next[EventKind::Ivo.index()] = next_after(ph + engine.angles.ivo, theta0);
+            next[EventKind::Ivc.index()] = next_after(ph + engine.angles.ivc, theta0);
+            next[EventKind::Evo.index()] = next_after(ph + engine.angles.evo, theta0);
+            next[EventKind::Evc.index()] = next_after(ph + engine.angles.evc, theta0);
+            next[EventKind::Soi.index()] = next_after(ph + engine.soi_local(engine.initial_speed_hint), theta0);
+            // A valve is open at theta0 if its next closing comes before its next opening.
+            let iv_open_at = (next[1] < next[0]).then(|| next[0] - 4.0 * PI);
+            let ev_open_at = (next[3] < next[2]).then(|| next[2] - 4.0 * PI);
+            cylm.push(CylModes {
+                iv_open_at,
+                ev_open_at,
+                injecting: false,
+                inj_rate_per_rad: 0.0,
+                fuel_cycle: 0.0,
+                inj_at_soi: 0.0,
+                ign_active: false,
+                next,
+            });
+        }
+        Self {
+            cyl: cylm,
+            hold_speed: true,
+            hold_rack: true,
+            wall_capacity_divisor: 1.0,
+            tc_inertia_divisor: 1.0,
+            t_transient_start: 0.0,
+            transient: false,
+            speed_setting0_rpm: 0.0,
+            brake_ref_torque: 0.0,
+            brake_ref_omega: 1.0,
+        }
+    }
+
+    /// Every mode on (valves open, injecting, ignition running): used once to probe the
+    /// Jacobian's sparsity so that every coupling appears in the pattern.
+    pub fn all_on(&mut self) {
+        for c in &mut self.cyl {
+            c.iv_open_at = Some(c.next[0] - 0.5);
+            c.ev_open_at = Some(c.next[2] - 0.5);
+            c.injecting = true;
+            c.inj_rate_per_rad = 1e-6;
+            c.ign_active = true;
+        }
+        self.hold_speed = false;
+        self.hold_rack = false;
+        self.transient = true;
+    }
+
+    /// The next event angle over all cylinders [rad].
+    pub fn theta_next(&self) -> f64 {
+        self.cyl.iter().flat_map(|c| c.next.iter()).copied().fold(f64::INFINITY, f64::min)
+    }
+
+    /// Events due at `theta` (within `tol` rad), in cylinder then table order, so that
+    /// simultaneous events are handled together in a defined order.
+    pub fn due(&self, theta: f64, tol: f64) -> Vec<(usize, EventKind)> {
+        let mut v = Vec::new();
+        for (c, m) in self.cyl.iter().enumerate() {
+            for k in EventKind::ALL {
+                if m.next[k.index()] <= theta + tol {
+                    v.push((c, k));
+                }
+            }
+        }
+        v
+    }
+
+    /// Apply one event at crank angle `theta` to the modes and, where it resets a state,
+    /// to `y`. Returns the nominal angle at which the event was scheduled.
+    pub fn fire(&mut self, engine: &Engine, c: usize, kind: EventKind, theta: f64, y: &mut [f64]) -> f64 {
+        let ph = engine.phase[c];
+        let scheduled = self.cyl[c].next[kind.index()];
+        let m = &mut self.cyl[c];
+        match kind {
+            EventKind::Ivo => {
+                m.iv_open_at = Some(theta);
+                m.next[kind.index()] = next_after(ph + engine.angles.ivo, theta);
+            }
+            EventKind::Ivc => {
+                m.iv_open_at = None;
+                m.next[kind.index()] = next_after(ph + engine.angles.ivc, theta);
+            }
+            EventKind::Evo => {
+                m.ev_open_at = Some(theta);
+                m.next[kind.index()] = next_after(ph + engine.angles.evo, theta);
+            }
+            EventKind::Evc => {
+                m.ev_open_at = None;
+                m.next[kind.index()] = next_after(ph + engine.angles.evc, theta);
+            }
+            EventKind::Soi => {
+                // Fuel of this cycle from the pump characteristic at the rack position and speed
+                // existing now (the cylinder's static injection timing).
+                let o = engine.layout.cyl[c];
+                let omega = y[engine.layout.crank + 1];
+                let rack = y[engine.layout.gov + gov::RACK];
+                let fuel = engine.fuel_per_stroke(rack, omega) * engine.cyl_fuel_factor[c];
+                let dur = engine.injection_duration(fuel);
+                m.fuel_cycle = fuel;
+                m.inj_rate_per_rad = if fuel > 0.0 { fuel / dur } else { 0.0 };
+                m.injecting = fuel > 0.0;
+                m.inj_at_soi = y[o + cyl::F_INJ];
+                m.ign_active = fuel > 0.0;
+                y[o + cyl::IGN] = 0.0;
+                m.next[EventKind::Eoi.index()] = theta + dur;
+                // Next SOI with the advance at the present speed.
+                m.next[kind.index()] = next_after(ph + engine.soi_local(omega), theta + dur);
+            }
+            EventKind::Eoi => {
+                m.injecting = false;
+                m.inj_rate_per_rad = 0.0;
+                m.next[kind.index()] = f64::INFINITY;
+            }
+        }
+        scheduled
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::next_after;
+    use std::f64::consts::PI;
+
+    #[test]
+    fn next_after_wraps_forward_by_cycles() {
+        assert!((next_after(1.0, 0.0) - 1.0).abs() < 1e-12);
+        assert!((next_after(1.0, 1.0) - (1.0 + 4.0 * PI)).abs() < 1e-12);
+        assert!((next_after(1.0, 30.0) - (1.0 + 12.0 * PI)).abs() < 1e-9);
+        assert!((next_after(-20.0, -3.0) - (-20.0 + 8.0 * PI)).abs() < 1e-9);
+    }
+}

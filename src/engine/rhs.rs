@@ -1,0 +1,306 @@
+//! The right-hand side dy/dt of the whole engine, generic over [`Scalar`] so that the same
+//! code gives f(y) (f64) and the exact J·v (num-dual). Pure: it reads the engine, the
+//! scenario environment and the discrete modes, and writes `dy` only.
+
+use super::Environment;
+use super::build::Engine;
+use super::events::Modes;
+use super::layout::{acc, crank, cyl, gov, vol};
+use crate::physics::orifice::{Donor, orifice_flow};
+use crate::scalar::{Scalar, c, smooth_max};
+use std::f64::consts::PI;
+
+/// Thermodynamic state of one gas volume, derived from its `[m, mb, U]` states.
+#[derive(Clone, Copy, Debug)]
+pub struct Gas<S> {
+    /// Mass [kg].
+    pub m: S,
+    /// Burned-fuel fraction x = mb/m [-].
+    pub x: S,
+    /// Temperature [K].
+    pub t: S,
+    /// Pressure [Pa].
+    pub p: S,
+    /// Gas constant [J/kg/K].
+    pub r: S,
+    /// cp [J/kg/K].
+    pub cp: S,
+    /// Ratio of specific heats.
+    pub gamma: S,
+    /// Sensible specific enthalpy [J/kg].
+    pub h: S,
+    /// Density [kg/m³].
+    pub rho: S,
+}
+
+impl<S: Scalar> Gas<S> {
+    /// Donor state for an orifice.
+    pub fn donor(&self) -> Donor<S> {
+        Donor { p: self.p, t: self.t, r: self.r, gamma: self.gamma }
+    }
+}
+
+/// Contributions of one flow to a volume: mass, burned-fuel mass and enthalpy rates.
+#[derive(Clone, Copy, Debug)]
+struct Port<S> {
+    m: S,
+    mb: S,
+    h: S,
+}
+
+impl<S: Scalar> Port<S> {
+    fn zero() -> Self {
+        Self { m: S::zero(), mb: S::zero(), h: S::zero() }
+    }
+    fn add(&mut self, m: S, x: S, h: S) {
+        self.m += m;
+        self.mb += m * x;
+        self.h += m * h;
+    }
+}
+
+/// A flow `mdot` [kg/s] from volume a to b, carrying the donor's x and h.
+fn transfer<S: Scalar>(mdot: S, a_is_donor: bool, a: &Gas<S>, b: &Gas<S>, pa: &mut Port<S>, pb: &mut Port<S>) {
+    let (x, h) = if a_is_donor { (a.x, a.h) } else { (b.x, b.h) };
+    pa.add(-mdot, x, h);
+    pb.add(mdot, x, h);
+}
+
+impl Engine {
+    /// Gas state of a volume of size `v` [m³] from its block `[m, mb, U]`.
+    pub fn gas_state<S: Scalar>(&self, y: &[S], v: S) -> Gas<S> {
+        let m = y[vol::M];
+        // Guard the composition against round-off at tiny masses: x stays in [0, 1).
+        let x = y[vol::MB] / m;
+        let u = y[vol::U] / m;
+        let t = self.gas.temperature_from_u(u, x, 800.0);
+        let r = self.gas.r_gas(x);
+        let p = m * r * t / v;
+        Gas {
+            m,
+            x,
+            t,
+            p,
+            r,
+            cp: self.gas.cp(t, x),
+            gamma: self.gas.gamma(t, x),
+            h: self.gas.h_sensible(t, x),
+            rho: m / v,
+        }
+    }
+
+    /// Main-chamber volume of cylinder `k` at crank angle `theta` [m³].
+    pub fn main_volume<S: Scalar>(&self, k: usize, theta: S) -> S {
+        self.geom.volume(theta - self.phase[k]) - self.v_pc
+    }
+
+    /// The right-hand side dy/dt at time `t` [s].
+    pub fn rhs<S: Scalar>(&self, env: &Environment, modes: &Modes, t: f64, y: &[S], dy: &mut [S]) {
+        let l = &self.layout;
+        for d in dy.iter_mut() {
+            *d = S::zero();
+        }
+        let theta = y[l.crank + crank::THETA];
+        let omega = y[l.crank + crank::OMEGA];
+        let rpm = omega * (30.0 / PI);
+        let mean_piston_speed = omega * (self.geom.stroke / PI);
+
+        // ---- plenum gas states
+        let cac = self.gas_state(&y[l.cac..], c(self.v_cac));
+        let im = self.gas_state(&y[l.im..], c(self.v_im));
+        let ex = [self.gas_state(&y[l.ex[0]..], c(self.v_exb)), self.gas_state(&y[l.ex[1]..], c(self.v_exb))];
+        let mut p_cac = Port::zero();
+        let mut p_im = Port::zero();
+        let mut p_ex = [Port::zero(), Port::zero()];
+
+        // ---- compressor (map) feeding the aftercooler hot side
+        let p1 = env.p_amb - self.tc.filter_dp;
+        let t1 = env.t_amb;
+        let omega_tc = y[l.turbo];
+        let comp = self.compressor_flow(omega_tc, cac.p / p1, p1, t1);
+        let air_h1 = self.gas.h_sensible(c::<S>(t1), S::zero());
+        let h02 = self.gas.h_sensible(comp.t02, S::zero());
+        // Back-flow (surge side) leaves with the hot-side gas.
+        let (hc, xc) = if comp.mdot.re() >= 0.0 { (h02, S::zero()) } else { (cac.h, cac.x) };
+        p_cac.add(comp.mdot, xc, hc);
+        let p_comp = comp.mdot * (h02 - air_h1);
+
+        // ---- aftercooler core: hot side -> intake manifold
+        let (mdot_ac, cac_donor) = self.aftercooler_flow(&cac, &im);
+        let (h_ac_out, x_ac, q_ac) = if cac_donor {
+            let eff = self.aftercooler_effectiveness(mdot_ac);
+            let t_out = cac.t - (cac.t - self.ac.t_water) * eff;
+            let h_out = self.gas.h_sensible(t_out, cac.x);
+            (h_out, cac.x, mdot_ac * (cac.h - h_out))
+        } else {
+            (im.h, im.x, S::zero())
+        };
+        let h_ac_in = if cac_donor { cac.h } else { im.h };
+        p_cac.add(-mdot_ac, x_ac, h_ac_in);
+        p_im.add(mdot_ac, x_ac, h_ac_out);
+
+        // ---- turbine entries, one per exhaust branch, to the common outlet
+        let p4 = env.p_amb + self.tc.backpressure;
+        let mut p_turb = S::zero();
+        let mut mdot_turb_total = S::zero();
+        let mut h_turb_total = S::zero();
+        for b in 0..2 {
+            let tp = self.turbine_flow(&ex[b], p4, omega_tc);
+            p_ex[b].add(-tp.0, ex[b].x, ex[b].h);
+            p_turb += tp.1;
+            mdot_turb_total += tp.0;
+            h_turb_total += tp.0 * ex[b].h;
+        }
+        // Exhaust-branch wall heat loss (hA (T − T_wall)).
+        let q_exw = [(ex[0].t - self.ex_wall_t) * self.ex_wall_g, (ex[1].t - self.ex_wall_t) * self.ex_wall_g];
+
+        // ---- cylinders
+        let mut torque_gas = S::zero();
+        let mut torque_fric = S::zero();
+        let mut inertia_eq = c::<S>(self.inertia);
+        for k in 0..self.n_cyl {
+            let o = l.cyl[k];
+            let m = &modes.cyl[k];
+            let phi = theta - self.phase[k];
+            let v_mc = self.geom.volume(phi) - self.v_pc;
+            let dxdth = self.geom.dx_dtheta(phi);
+            let d2x = self.geom.d2x_dtheta2(phi);
+            let dvdt = dxdth * omega * self.geom.piston_area();
+            let mc = self.gas_state(&y[o + cyl::MC..], v_mc);
+            let mut p_mc = Port::zero();
+            // Prechamber and throat.
+            let (pc, mut p_pc, throat_speed) = if self.idi {
+                let pc = self.gas_state(&y[o + cyl::PC..], c(self.v_pc));
+                let mut p_pc = Port::zero();
+                let (mdot, mc_donor) = orifice_flow(c(self.throat_cda), &mc.donor(), &pc.donor());
+                transfer(mdot, mc_donor, &mc, &pc, &mut p_mc, &mut p_pc);
+                let rho_up = if mc_donor { mc.rho } else { pc.rho };
+                (Some(pc), p_pc, mdot / (rho_up * self.throat_cda))
+            } else {
+                (None, Port::zero(), S::zero())
+            };
+            // Valves.
+            if let Some(open_at) = m.iv_open_at {
+                let area = self.intake.effective_area(theta - open_at);
+                let (mdot, im_donor) = orifice_flow(area, &im.donor(), &mc.donor());
+                transfer(mdot, im_donor, &im, &mc, &mut p_im, &mut p_mc);
+            }
+            let b = self.branch_of[k];
+            if let Some(open_at) = m.ev_open_at {
+                let area = self.exhaust.effective_area(theta - open_at);
+                let (mdot, mc_donor) = orifice_flow(area, &mc.donor(), &ex[b].donor());
+                transfer(mdot, mc_donor, &mc, &ex[b], &mut p_mc, &mut p_ex[b]);
+            }
+
+            // Injection and combustion (fuel is added to the gas as it burns).
+            let inj_rate = if m.injecting { omega * m.inj_rate_per_rad } else { S::zero() };
+            let zone = pc.as_ref().unwrap_or(&mc);
+            let comb = self.combustion_rates(&y[o..], m, zone, &mc, omega);
+            dy[o + cyl::F_INJ] = inj_rate;
+            dy[o + cyl::F_PREP] = comb.prep;
+            dy[o + cyl::F_BURN] = comb.burn;
+            dy[o + cyl::IGN] = comb.ign_rate;
+            dy[o + cyl::BURN_ANGLE] = comb.burn_angle_rate;
+            let burn_pc = comb.burn * comb.pc_share;
+            let burn_mc = comb.burn - burn_pc;
+            let e_fuel = self.lhv + self.fuel_enthalpy;
+            p_mc.add(burn_mc, S::one(), c(e_fuel));
+            p_pc.add(burn_pc, S::one(), c(e_fuel));
+
+            // Heat transfer to walls.
+            let tw = &y[o + cyl::WALL..o + cyl::WALL + cyl::N_WALL];
+            let radiating = comb.radiation_gate;
+            let h_mc = self.heat_transfer_coefficient(&mc, mean_piston_speed, self.geom.bore);
+            let liner_area = (self.geom.displacement(phi) + self.liner_land) * (PI * self.geom.bore);
+            let q_head = self.wall_heat(h_mc, c(self.head_area), mc.t, tw[0], radiating);
+            let q_piston = self.wall_heat(h_mc, c(self.piston_ht_area), mc.t, tw[2], radiating);
+            let q_liner = self.wall_heat(h_mc, liner_area, mc.t, tw[4], radiating);
+            let q_mc = q_head + q_piston + q_liner;
+            let q_pc = if let Some(pc) = &pc {
+                let vel = smooth_max(mean_piston_speed, throat_speed.abs(), 0.1);
+                let h_pc = self.heat_transfer_coefficient(pc, vel, self.pc_diameter);
+                self.wall_heat(h_pc, c(self.pc_wall_area), pc.t, tw[6], radiating)
+            } else {
+                S::zero()
+            };
+            // Wall nodes: [gas side, coolant side] per surface.
+            for (s, q) in [q_head, q_piston, q_liner, q_pc].into_iter().enumerate() {
+                let w = &self.walls[s];
+                let sink = if w.sink_is_oil { env.t_oil } else { env.t_coolant };
+                let (dg, dc) = w.node_rates(q, tw[2 * s], tw[2 * s + 1], sink, modes.wall_capacity_divisor);
+                dy[o + cyl::WALL + 2 * s] = dg;
+                dy[o + cyl::WALL + 2 * s + 1] = dc;
+            }
+
+            // Volume balances.
+            self.volume_balance(&p_mc, &mc, dvdt, q_mc, &mut dy[o + cyl::MC..]);
+            if let Some(pc) = &pc {
+                self.volume_balance(&p_pc, pc, S::zero(), q_pc, &mut dy[o + cyl::PC..]);
+            }
+            dy[o + cyl::W] = mc.p * dvdt;
+            dy[o + cyl::QW] = q_mc + q_pc;
+
+            // Crank torques: gas force on the piston and reciprocating inertia; the inertia
+            // term's dω/dt part is moved to the left side as an equivalent inertia.
+            torque_gas += (mc.p - env.p_amb) * self.geom.piston_area() * dxdth;
+            torque_gas -= omega * omega * dxdth * d2x * self.m_rec;
+            inertia_eq += dxdth * dxdth * self.m_rec;
+            torque_fric += self.cylinder_friction(phi, omega, mc.p, dxdth, env);
+        }
+        torque_fric += self.engine_friction(omega, env);
+
+        // ---- plenum balances
+        self.volume_balance(&p_cac, &cac, S::zero(), S::zero(), &mut dy[l.cac..]);
+        self.volume_balance(&p_im, &im, S::zero(), S::zero(), &mut dy[l.im..]);
+        for b in 0..2 {
+            self.volume_balance(&p_ex[b], &ex[b], S::zero(), q_exw[b], &mut dy[l.ex[b]..]);
+        }
+
+        // ---- turbocharger shaft
+        let w_tc = smooth_max(omega_tc, c(self.tc.min_omega), 1.0);
+        dy[l.turbo] = (p_turb * self.tc.mech_eff - p_comp) / (w_tc * (self.tc.inertia / modes.tc_inertia_divisor));
+
+        // ---- governor rack (second order) and brake load (first-order fill lag)
+        let t_tr = t - modes.t_transient_start;
+        let rack = y[l.gov + gov::RACK];
+        let rack_rate = y[l.gov + gov::RATE];
+        if !modes.hold_rack {
+            let setting = modes.speed_setting0_rpm + if modes.transient { self.lever.at(t_tr) } else { 0.0 };
+            let y_ss = self.governor.steady_rack(rpm, setting);
+            let wn = self.governor.omega_n;
+            dy[l.gov + gov::RACK] = rack_rate;
+            dy[l.gov + gov::RATE] = (y_ss - rack) * (wn * wn) - rack_rate * (2.0 * self.governor.zeta * wn);
+        }
+        let load = y[l.brake];
+        if modes.transient {
+            let cmd = self.load.at(t_tr) / 100.0;
+            dy[l.brake] = (-load + cmd) / self.brake.tau_fill;
+        }
+        let torque_brake = self.brake_torque(load, omega, modes);
+
+        // ---- crankshaft
+        dy[l.crank + crank::THETA] = omega;
+        if !modes.hold_speed {
+            dy[l.crank + crank::OMEGA] = (torque_gas - torque_fric - torque_brake) / inertia_eq;
+        }
+
+        // ---- accumulators (conservation checks and cycle summaries)
+        let a = l.acc;
+        dy[a + acc::M_IN] = comp.mdot;
+        dy[a + acc::H_IN] = comp.mdot * hc;
+        dy[a + acc::M_OUT] = mdot_turb_total;
+        dy[a + acc::H_OUT] = h_turb_total;
+        dy[a + acc::Q_AC] = q_ac;
+        dy[a + acc::Q_EXW] = q_exw[0] + q_exw[1];
+        dy[a + acc::W_BRAKE] = torque_brake * omega;
+        dy[a + acc::W_FRIC] = torque_fric * omega;
+    }
+
+    /// Mass, burned-fuel and energy balance of one volume (physics.md §2.1–2.2):
+    /// dm/dt = Σṁ, d(mb)/dt = Σṁx, dU/dt = Σṁh − p dV/dt − Q̇_w (U sensible, fuel energy in ṁh).
+    fn volume_balance<S: Scalar>(&self, port: &Port<S>, g: &Gas<S>, dvdt: S, q_wall: S, dy: &mut [S]) {
+        dy[vol::M] = port.m;
+        dy[vol::MB] = port.mb;
+        dy[vol::U] = port.h - g.p * dvdt - q_wall;
+    }
+}

@@ -1,0 +1,90 @@
+//! Error types, one per layer, with structured fields.
+
+use std::fmt;
+
+/// One problem found in an input file: where (JSON path), what value, what was expected.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Issue {
+    /// JSON path of the offending field, e.g. `cylinders.bore_mm`.
+    pub path: String,
+    /// What is wrong and what was expected.
+    pub message: String,
+}
+
+impl fmt::Display for Issue {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}: {}", self.path, self.message)
+    }
+}
+
+/// An input file could not be used. All problems found are listed, not only the first.
+#[derive(Debug, Clone)]
+pub struct ConfigError {
+    /// The file (or a description of the input).
+    pub file: String,
+    /// Every problem found.
+    pub issues: Vec<Issue>,
+}
+
+impl fmt::Display for ConfigError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let n = self.issues.len();
+        writeln!(f, "{}: {} problem{} found", self.file, n, if n == 1 { "" } else { "s" })?;
+        for i in &self.issues {
+            writeln!(f, "  - {i}")?;
+        }
+        Ok(())
+    }
+}
+
+impl std::error::Error for ConfigError {}
+
+/// Simulation failures. Solver failures carry the time, crank angle, cycle and the state
+/// component most responsible, and the run keeps the cycles finished so far.
+#[derive(Debug, thiserror::Error)]
+pub enum SimError {
+    /// The input files were rejected.
+    #[error("{0}")]
+    Config(#[from] ConfigError),
+    /// The integrator gave up.
+    #[error(
+        "solver failed at t = {t_s:.6} s, crank angle {crank_deg:.3} °CA (cycle {cycle}, {cycle_deg:.2} °CA into it); state most likely at fault: {component} = {value:.6e}; cause: {cause}"
+    )]
+    Solver {
+        /// Simulated time [s].
+        t_s: f64,
+        /// Unwrapped crank angle [°].
+        crank_deg: f64,
+        /// Engine cycle number (0-based).
+        cycle: usize,
+        /// Crank angle within the cycle [°].
+        cycle_deg: f64,
+        /// Name of the state component with the largest scaled change or a non-finite value.
+        component: String,
+        /// Its value.
+        value: f64,
+        /// The solver's message.
+        cause: String,
+    },
+    /// A steady state was not reached.
+    #[error(
+        "steady state not reached after {cycles} cycles (last cycle-to-cycle change {change:.3e}, tolerance {tolerance:.1e})"
+    )]
+    NotSteady {
+        /// Cycles run.
+        cycles: usize,
+        /// Last relative change.
+        change: f64,
+        /// Tolerance asked for.
+        tolerance: f64,
+    },
+    /// Writing results failed.
+    #[error("cannot write {path}: {source}")]
+    Io {
+        /// File.
+        path: String,
+        /// Cause.
+        #[source]
+        source: std::io::Error,
+    },
+}

@@ -1,0 +1,225 @@
+//! `dieselsim`: the command-line interface.
+
+use clap::{Parser, Subcommand};
+use dieselsim::config::{self, ModelConfig, ScenarioConfig};
+use dieselsim::error::ConfigError;
+use dieselsim::sim::{Simulation, output};
+use dieselsim::solver::Method;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+/// Transient simulator of turbocharged multi-cylinder diesel engines, crank angle by crank
+/// angle, in one stiff state vector solved by diffsol.
+///
+/// With no arguments, `dieselsim run` simulates the embedded reference case: the MWM TbRHS
+/// 518S (6-cylinder IDI, turbocharged, aftercooled) taking a 10 → 75 % load increase at
+/// 1180 rpm for 20 s, and prints a summary.
+#[derive(Parser)]
+#[command(name = "dieselsim", version, about, long_about = None)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(clap::Args, Clone)]
+struct SolverArgs {
+    /// Integration method: bdf (default), tr_bdf2, esdirk34, tsit45.
+    #[arg(long, default_value = "bdf")]
+    solver: String,
+    /// Relative tolerance.
+    #[arg(long, default_value_t = 1e-6)]
+    rtol: f64,
+    /// Absolute tolerance, as a fraction of each state's nominal magnitude.
+    #[arg(long, default_value_t = 1e-6)]
+    atol: f64,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run a transient: steady start at the scenario's initial point, then its schedules.
+    Run {
+        /// Engine model file (default: the embedded MWM TbRHS 518S).
+        #[arg(long)]
+        model: Option<PathBuf>,
+        /// Scenario file (default: the embedded 10→75 % load step at 1180 rpm, 20 s).
+        #[arg(long)]
+        scenario: Option<PathBuf>,
+        #[command(flatten)]
+        solver: SolverArgs,
+        /// Folder for cycles.csv, summary.json (and traces.csv).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Also write traces.csv every 1 °CA.
+        #[arg(long)]
+        traces: bool,
+    },
+    /// Find the periodic steady operating point at a speed and load.
+    Steady {
+        /// Engine model file (default: the embedded MWM TbRHS 518S).
+        #[arg(long)]
+        model: Option<PathBuf>,
+        /// Engine speed [rpm].
+        #[arg(long)]
+        speed_rpm: f64,
+        /// Load [% of full-load torque at that speed].
+        #[arg(long)]
+        load_pct: f64,
+        #[command(flatten)]
+        solver: SolverArgs,
+        /// Cycle-to-cycle tolerance.
+        #[arg(long, default_value_t = 1e-3)]
+        tolerance: f64,
+        /// Largest number of cycles.
+        #[arg(long, default_value_t = 120)]
+        max_cycles: usize,
+        /// Folder for steady_cycles.csv and summary.json.
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+}
+
+fn load_inputs(
+    model: &Option<PathBuf>,
+    scenario: &Option<PathBuf>,
+) -> Result<(ModelConfig, ScenarioConfig, Option<PathBuf>), ConfigError> {
+    let (m, dir) = match model {
+        Some(p) => (config::load_model(p)?, Some(p.parent().map(Path::to_path_buf).unwrap_or_default())),
+        None => (config::model_from_str(config::DEFAULT_MODEL_JSON, "(embedded) models/mwm_tbrhs518s.json")?, None),
+    };
+    let s = match scenario {
+        Some(p) => config::load_scenario(p)?,
+        None => {
+            config::scenario_from_str(config::DEFAULT_SCENARIO_JSON, "(embedded) scenarios/load_10_75_1180rpm.json")?
+        }
+    };
+    Ok((m, s, dir))
+}
+
+fn apply_solver(sim: &mut Simulation, a: &SolverArgs) -> Result<(), String> {
+    sim.solver.method = Method::from_name(&a.solver).ok_or_else(|| {
+        format!("--solver: \"{}\" is not a method: expected bdf, tr_bdf2, esdirk34 or tsit45", a.solver)
+    })?;
+    if !(a.rtol > 0.0 && a.rtol < 1.0) {
+        return Err(format!("--rtol: {} is out of range: expected 0 < rtol < 1", a.rtol));
+    }
+    if !(a.atol > 0.0 && a.atol < 1.0) {
+        return Err(format!("--atol: {} is out of range: expected 0 < atol < 1", a.atol));
+    }
+    sim.solver.rtol = a.rtol;
+    sim.solver.atol = a.atol;
+    Ok(())
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match run(cli) {
+        Ok(code) => code,
+        Err(msg) => {
+            eprintln!("error: {msg}");
+            ExitCode::from(2)
+        }
+    }
+}
+
+fn run(cli: Cli) -> Result<ExitCode, String> {
+    match cli.command {
+        Command::Run { model, scenario, solver, out, traces } => {
+            let (m, s, dir) = load_inputs(&model, &scenario).map_err(|e| e.to_string())?;
+            let mut sim = Simulation::new(&m, &s, dir.as_deref()).map_err(|e| e.to_string())?;
+            apply_solver(&mut sim, &solver)?;
+            sim.traces = traces;
+            sim.progress = true;
+            let r = sim.run();
+            if let Some(d) = &out {
+                output::write_outputs(d, &sim, &r).map_err(|e| e.to_string())?;
+            }
+            let summary = output::summary_json(&sim, &r);
+            let mt = &summary["metrics"];
+            let st = &r.stats;
+            println!("dieselsim: {} — scenario \"{}\"", sim.engine.name, s.name);
+            if let Some(ss) = &r.steady {
+                println!(
+                    "  steady start: {:.1} rpm, {:.0} N m, rack {:.1} %, boost {:.3} bar, turbo {:.0} rpm, pmax {:.1} bar, bsfc {:.0} g/kWh ({} cycles, change {:.1e})",
+                    ss.speed_rpm,
+                    ss.torque_nm,
+                    ss.rack_pct,
+                    ss.boost_bar,
+                    ss.tc_speed_rpm,
+                    ss.pmax_bar,
+                    ss.bsfc_g_kwh,
+                    ss.cycles,
+                    ss.last_change
+                );
+            }
+            println!(
+                "  transient: {} cycles; speed {:.1} → min {:.1} → final {:.1} rpm (max droop {:.2} %, final {:.2} %)",
+                r.cycles.len(),
+                mt["initial_speed_rpm"].as_f64().unwrap_or(f64::NAN),
+                mt["min_speed_rpm"].as_f64().unwrap_or(f64::NAN),
+                mt["final_speed_rpm"].as_f64().unwrap_or(f64::NAN),
+                mt["max_speed_droop_pct"].as_f64().unwrap_or(f64::NAN),
+                mt["final_speed_droop_pct"].as_f64().unwrap_or(f64::NAN)
+            );
+            println!(
+                "  boost {:.3} → {:.3} bar; max smoke {:.2} BSN; max pmax {:.1} bar",
+                mt["boost_initial_bar"].as_f64().unwrap_or(f64::NAN),
+                mt["boost_final_bar"].as_f64().unwrap_or(f64::NAN),
+                mt["max_smoke_bsn"].as_f64().unwrap_or(f64::NAN),
+                mt["max_pmax_bar"].as_f64().unwrap_or(f64::NAN)
+            );
+            println!(
+                "  solver {} rtol {:.0e}: {} steps ({} rejected), {} rhs, {} Jacobians, {} LU, {} events, {:.2} s wall",
+                st.method,
+                st.rtol,
+                st.steps,
+                st.rejected_steps,
+                st.rhs_evals,
+                st.jacobian_evals,
+                st.lu_factorizations,
+                st.events,
+                st.wall_time_s
+            );
+            println!(
+                "  conservation: mass {:.1e}, energy {:.1e} (per cycle, of fuel energy)",
+                r.mass_rel_error, r.energy_rel_error
+            );
+            if let Some(d) = &out {
+                println!("  wrote {}", d.display());
+            }
+            if let Some(e) = &r.error {
+                eprintln!("error: {e}");
+                if out.is_some() {
+                    eprintln!("the {} cycles finished before the failure were written", r.cycles.len());
+                }
+                return Ok(ExitCode::from(1));
+            }
+            Ok(ExitCode::SUCCESS)
+        }
+        Command::Steady { model, speed_rpm, load_pct, solver, tolerance, max_cycles, out } => {
+            let (m, mut s, dir) = load_inputs(&model, &None).map_err(|e| e.to_string())?;
+            s.initial.speed_rpm = speed_rpm;
+            s.initial.load_pct = load_pct;
+            let issues = config::validate_scenario(&s);
+            if !issues.is_empty() {
+                let msg: Vec<String> = issues.iter().map(|i| i.to_string().replace("initial.", "--")).collect();
+                return Err(msg.join("; "));
+            }
+            let mut sim = Simulation::new(&m, &s, dir.as_deref()).map_err(|e| e.to_string())?;
+            apply_solver(&mut sim, &solver)?;
+            sim.steady.tolerance = tolerance;
+            sim.steady.max_cycles = max_cycles;
+            let r = sim.steady_only();
+            if let Some(d) = &out {
+                output::write_outputs(d, &sim, &r).map_err(|e| e.to_string())?;
+            }
+            match (&r.steady, &r.error) {
+                (Some(ss), None) => {
+                    println!("{}", serde_json::to_string_pretty(ss).unwrap_or_default());
+                    Ok(ExitCode::SUCCESS)
+                }
+                (_, Some(e)) => Err(e.to_string()),
+                (None, None) => Err("no steady state was computed".into()),
+            }
+        }
+    }
+}

@@ -1,0 +1,97 @@
+//! Slider-crank kinematics (Heywood 1988, ch. 2; physics.md §4).
+
+use crate::scalar::Scalar;
+
+/// Geometry of one cylinder's slider-crank [SI].
+#[derive(Clone, Debug)]
+pub struct CrankGeometry {
+    /// Bore B [m].
+    pub bore: f64,
+    /// Stroke S [m].
+    pub stroke: f64,
+    /// Connecting-rod length l [m].
+    pub conrod: f64,
+    /// Total clearance volume V_c (main chamber + prechamber) [m³].
+    pub v_clearance: f64,
+}
+
+impl CrankGeometry {
+    /// From bore, stroke, rod [m] and compression ratio: V_c = V_d/(CR − 1).
+    pub fn new(bore: f64, stroke: f64, conrod: f64, compression_ratio: f64) -> Self {
+        let vd = std::f64::consts::PI / 4.0 * bore * bore * stroke;
+        Self { bore, stroke, conrod, v_clearance: vd / (compression_ratio - 1.0) }
+    }
+    /// Piston area A_p = πB²/4 [m²].
+    pub fn piston_area(&self) -> f64 {
+        std::f64::consts::PI / 4.0 * self.bore * self.bore
+    }
+    /// Swept volume V_d = A_p S [m³].
+    pub fn swept_volume(&self) -> f64 {
+        self.piston_area() * self.stroke
+    }
+    /// Piston displacement from TDC, x(θ) = r(1 − cosθ) + l(1 − sqrt(1 − λ² sin²θ)) [m];
+    /// θ from firing TDC [rad], r = S/2, λ = r/l (physics.md §4).
+    pub fn displacement<S: Scalar>(&self, theta: S) -> S {
+        let r = 0.5 * self.stroke;
+        let lam = r / self.conrod;
+        let s = theta.sin();
+        (-theta.cos() + 1.0) * r + (-(-(s * s) * (lam * lam) + 1.0).sqrt() + 1.0) * self.conrod
+    }
+    /// dx/dθ = r sinθ [1 + λ cosθ / sqrt(1 − λ² sin²θ)] [m/rad].
+    pub fn dx_dtheta<S: Scalar>(&self, theta: S) -> S {
+        let r = 0.5 * self.stroke;
+        let lam = r / self.conrod;
+        let (s, c) = theta.sin_cos();
+        s * r * (c * lam / (-(s * s) * (lam * lam) + 1.0).sqrt() + 1.0)
+    }
+    /// d²x/dθ² = r [cosθ + (λ cos2θ + λ³ sin⁴θ)/(1 − λ² sin²θ)^(3/2)] [m/rad²] (exact).
+    pub fn d2x_dtheta2<S: Scalar>(&self, theta: S) -> S {
+        let r = 0.5 * self.stroke;
+        let lam = r / self.conrod;
+        let (s, c) = theta.sin_cos();
+        let q = -(s * s) * (lam * lam) + 1.0;
+        let c2 = (theta * 2.0).cos();
+        (c + (c2 * lam + s.powi(4) * lam.powi(3)) / (q * q.sqrt())) * r
+    }
+    /// Cylinder volume V(θ) = V_c + A_p x(θ) [m³].
+    pub fn volume<S: Scalar>(&self, theta: S) -> S {
+        self.displacement(theta) * self.piston_area() + self.v_clearance
+    }
+    /// dV/dθ = A_p dx/dθ [m³/rad].
+    pub fn dv_dtheta<S: Scalar>(&self, theta: S) -> S {
+        self.dx_dtheta(theta) * self.piston_area()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::f64::consts::PI;
+
+    fn mwm() -> CrankGeometry {
+        CrankGeometry::new(0.140, 0.180, 0.350, 17.7)
+    }
+
+    #[test]
+    fn mwm_check_values_physics_md() {
+        let g = mwm();
+        assert!((g.swept_volume() - 2.770885e-3).abs() < 1e-8);
+        assert!((g.volume(0.0) - 1.6592e-4).abs() < 1e-8);
+        assert!((g.volume(PI / 2.0) - 1.7325e-3).abs() < 1e-7);
+        assert!((g.volume(PI) - 2.9368e-3).abs() < 1e-7);
+        assert!((g.dv_dtheta(PI / 2.0) - 1.3854e-3).abs() < 1e-7);
+    }
+
+    #[test]
+    fn derivatives_match_finite_differences() {
+        let g = mwm();
+        for k in 0..72 {
+            let th = k as f64 * 0.1 - 3.0;
+            let h = 1e-5;
+            let fd = (g.displacement(th + h) - g.displacement(th - h)) / (2.0 * h);
+            assert!((fd - g.dx_dtheta(th)).abs() < 1e-9, "dx at {th}");
+            let fd2 = (g.dx_dtheta(th + h) - g.dx_dtheta(th - h)) / (2.0 * h);
+            assert!((fd2 - g.d2x_dtheta2(th)).abs() < 1e-8, "d2x at {th}");
+        }
+    }
+}

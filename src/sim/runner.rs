@@ -1,0 +1,425 @@
+//! The drive logic of a run: the steady-state search (speed held by an ideal dynamometer,
+//! rack set between cycles until the torque balances the load) and the transient (speed
+//! free, governor and brake dynamics on).
+
+use super::Simulation;
+use super::recorder::{CycleRecord, Recorder, TraceRow, invariants};
+use crate::engine::Modes;
+use crate::engine::events::EventKind;
+use crate::engine::layout::{crank, cyl, gov};
+use crate::error::SimError;
+use crate::solver::{Driver, SolverStats, integrate};
+use crate::units::{rad_s_to_rpm, to_deg};
+use serde::Serialize;
+use std::cell::RefCell;
+use std::f64::consts::PI;
+
+/// Outcome of the steady-state search.
+#[derive(Clone, Debug, Serialize)]
+pub struct SteadyReport {
+    /// Whether the tolerance was met.
+    pub converged: bool,
+    /// Cycles run.
+    pub cycles: usize,
+    /// Last cycle-to-cycle relative change.
+    pub last_change: f64,
+    /// Tolerance asked for.
+    pub tolerance: f64,
+    /// Rack at the steady point [%].
+    pub rack_pct: f64,
+    /// Speed [rpm].
+    pub speed_rpm: f64,
+    /// Brake torque [N m].
+    pub torque_nm: f64,
+    /// Boost [bar].
+    pub boost_bar: f64,
+    /// Turbocharger speed [rpm].
+    pub tc_speed_rpm: f64,
+    /// Mean peak pressure over the cylinders [bar].
+    pub pmax_bar: f64,
+    /// Brake specific fuel consumption [g/kWh].
+    pub bsfc_g_kwh: f64,
+    /// Brake power [kW].
+    pub power_kw: f64,
+    /// Trapped AFR.
+    pub afr: f64,
+}
+
+/// Everything a run produced, including a failure if one happened.
+#[derive(Debug)]
+pub struct RunResult {
+    /// Transient cycles (numbered from 0).
+    pub cycles: Vec<CycleRecord>,
+    /// Steady-search cycles.
+    pub steady_cycles: Vec<CycleRecord>,
+    /// Steady report.
+    pub steady: Option<SteadyReport>,
+    /// 1 °CA samples of the transient (if enabled).
+    pub traces: Vec<TraceRow>,
+    /// Solver statistics of the whole run.
+    pub stats: SolverStats,
+    /// Relative mass-conservation error over the transient.
+    pub mass_rel_error: f64,
+    /// Largest per-cycle energy residual relative to the cycle's fuel energy.
+    pub energy_rel_error: f64,
+    /// Events fired in the transient.
+    pub transient_events: usize,
+    /// Map extrapolations counted (f64 evaluations).
+    pub map_extrapolation_steps: u64,
+    /// Per-event log: (cylinder, kind, scheduled angle, located angle) [rad], transient only.
+    pub event_log: Vec<(usize, EventKind, f64, f64)>,
+    /// The failure, if the run did not finish.
+    pub error: Option<SimError>,
+}
+
+#[derive(PartialEq)]
+enum Phase {
+    Steady,
+    Transient,
+}
+
+struct Runner<'s> {
+    sim: &'s Simulation,
+    modes: &'s RefCell<Modes>,
+    phase: Phase,
+    rec: Recorder,
+    steady_cycles: Vec<CycleRecord>,
+    last_y: Vec<f64>,
+    last_t: f64,
+    t_end: f64,
+    do_transient: bool,
+    /// Steady search: rack history (rack, torque error) of past cycles.
+    history: Vec<(f64, f64)>,
+    last_metrics: Option<[f64; 3]>,
+    steady_report: Option<SteadyReport>,
+    transient_start: Option<(f64, Vec<f64>)>,
+    transient_events: usize,
+    event_log: Vec<(usize, EventKind, f64, f64)>,
+    done: bool,
+    progress: Option<indicatif::ProgressBar>,
+}
+
+impl Runner<'_> {
+    fn omega0(&self) -> f64 {
+        self.sim.omega0
+    }
+
+    /// Steady search, at a cycle boundary: compare the cycle's net torque with the load and
+    /// choose the next rack (secant on the torque error, damped).
+    fn steady_boundary(&mut self, y: &mut [f64]) -> Result<(), SimError> {
+        let e = &self.sim.engine;
+        let l = &e.layout;
+        let Some(c) = self.rec.cycles.last().cloned() else { return Ok(()) };
+        self.steady_cycles.push(c.clone());
+        let t_full = e.full_load_torque(self.omega0());
+        let t_load = self.sim.load0 * t_full;
+        let t_net = c.imep_bar * 1e5 * e.swept_volume_total() / (4.0 * PI) - c.friction_torque_nm;
+        let err = (t_load - t_net) / t_full;
+        let rack = y[l.gov + gov::RACK];
+        self.history.push((rack, err));
+        let metrics = [c.boost_bar, c.tc_speed_rpm, c.pmax_bar.iter().sum::<f64>() / e.n_cyl as f64];
+        let mut change = err.abs();
+        if let Some(m0) = self.last_metrics {
+            for (a, b) in m0.iter().zip(metrics.iter()) {
+                change = change.max(((b - a) / a.abs().max(1e-9)).abs());
+            }
+        } else {
+            change = f64::INFINITY;
+        }
+        self.last_metrics = Some(metrics);
+        let n = self.steady_cycles.len();
+        let tol = self.sim.steady.tolerance;
+        if change < tol && n >= 4 {
+            self.finish_steady(true, n, change, y);
+            return Ok(());
+        }
+        if n >= self.sim.steady.max_cycles {
+            self.finish_steady(false, n, change, y);
+            return Err(SimError::NotSteady { cycles: n, change, tolerance: tol });
+        }
+        // Torque per unit rack: secant over the last two cycles when usable, else ~1.2 T_full.
+        let mut slope = 1.2;
+        if self.history.len() >= 2 {
+            let (r1, e1) = self.history[self.history.len() - 2];
+            let (r2, e2) = self.history[self.history.len() - 1];
+            if (r2 - r1).abs() > 1e-4 {
+                let s = -(e2 - e1) / (r2 - r1);
+                if s > 0.3 && s < 5.0 {
+                    slope = s;
+                }
+            }
+        }
+        let g = &e.governor;
+        let new_rack = (rack + 0.8 * err / slope).clamp(g.rack_min, g.rack_max);
+        y[l.gov + gov::RACK] = new_rack;
+        Ok(())
+    }
+
+    fn finish_steady(&mut self, converged: bool, n: usize, change: f64, y: &mut [f64]) {
+        let e = &self.sim.engine;
+        let l = &e.layout;
+        let c = self.steady_cycles.last().cloned();
+        let rack = y[l.gov + gov::RACK];
+        let omega = self.omega0();
+        let report = c.map(|c| {
+            let fuel: f64 = c.fuel_mg.iter().sum::<f64>() * 1e-6;
+            let t_load = self.sim.load0 * e.full_load_torque(omega);
+            let power = t_load * omega;
+            let cycle_time = 4.0 * PI / omega;
+            SteadyReport {
+                converged,
+                cycles: n,
+                last_change: change,
+                tolerance: self.sim.steady.tolerance,
+                rack_pct: 100.0 * rack,
+                speed_rpm: rad_s_to_rpm(omega),
+                torque_nm: t_load,
+                boost_bar: c.boost_bar,
+                tc_speed_rpm: c.tc_speed_rpm,
+                pmax_bar: c.pmax_bar.iter().sum::<f64>() / e.n_cyl as f64,
+                bsfc_g_kwh: if power > 0.0 { fuel / cycle_time * 1e3 * 3.6e6 / power } else { f64::INFINITY },
+                power_kw: power * 1e-3,
+                afr: c.afr,
+            }
+        });
+        self.steady_report = report;
+        if !converged || !self.do_transient {
+            self.done = true;
+            return;
+        }
+        // Start the transient here: speed free, governor on with its setting chosen so its
+        // steady rack equals the steady-state rack at this speed, brake at the steady load.
+        let mut m = self.modes.borrow_mut();
+        m.hold_speed = false;
+        m.hold_rack = false;
+        m.wall_capacity_divisor = 1.0;
+        m.tc_inertia_divisor = 1.0;
+        m.transient = true;
+        m.t_transient_start = self.last_t;
+        m.speed_setting0_rpm = rad_s_to_rpm(omega) + rack / e.governor.gain;
+        y[l.gov + gov::RATE] = 0.0;
+        y[l.brake] = self.sim.load0;
+        self.t_end = self.last_t + self.sim.duration;
+        self.phase = Phase::Transient;
+        self.transient_start = Some((self.last_t, y.to_vec()));
+        drop(m);
+        self.rec.restart(e, self.last_t, y);
+    }
+}
+
+impl Driver for Runner<'_> {
+    fn observe(&mut self, t0: f64, t1: f64, interp: &mut dyn FnMut(f64) -> Vec<f64>) -> Result<(), SimError> {
+        let y1 = interp(t1);
+        let n_before = self.rec.cycles.len();
+        self.rec.observe(&self.sim.engine, t0, t1, interp, &y1);
+        // Guard the physical domain after each accepted step, naming the state.
+        let e = &self.sim.engine;
+        for (i, v) in y1.iter().enumerate() {
+            let bad = !v.is_finite() || (e.layout.units[i] == "kg" && e.layout.names[i].ends_with(".m") && *v <= 0.0);
+            if bad {
+                return Err(self.failure(
+                    t1,
+                    &y1,
+                    &vec![0.0; y1.len()],
+                    format!("{} left its physical range", e.layout.names[i]),
+                ));
+            }
+        }
+        if self.rec.cycles.len() > n_before {
+            if let (Some(pb), Some(c)) = (&self.progress, self.rec.cycles.last()) {
+                if self.phase == Phase::Transient {
+                    pb.set_position(c.cycle as u64 + 1);
+                    pb.set_message(format!("t = {:.2} s, {:.1} rpm", c.t_s, c.speed_rpm));
+                } else {
+                    pb.set_message(format!(
+                        "steady search: cycle {}, {:.1} rpm",
+                        self.steady_cycles.len() + 1,
+                        c.speed_rpm
+                    ));
+                }
+            }
+        }
+        self.last_y = y1;
+        self.last_t = t1;
+        Ok(())
+    }
+
+    fn on_event(&mut self, t: f64, y: &mut [f64]) -> Result<(), SimError> {
+        let e = &self.sim.engine;
+        let th = y[e.layout.crank + crank::THETA];
+        let mut modes = self.modes.borrow_mut();
+        let due = modes.due(th, 1e-9);
+        for (k, kind) in due {
+            let scheduled = modes.fire(e, k, kind, th, y);
+            if kind == EventKind::Soi {
+                let f = modes.cyl[k].fuel_cycle;
+                self.rec.on_soi(k, f);
+                y[e.layout.cyl[k] + cyl::BURN_ANGLE] = 0.0;
+            }
+            if kind == EventKind::Ivc {
+                self.rec.on_ivc(e, k, y);
+            }
+            if std::env::var_os("DIESELSIM_DEBUG").is_some() && k == 0 {
+                let o = e.layout.cyl[0];
+                let g = e.gas_state(&y[o..], e.main_volume(0, th));
+                eprintln!(
+                    "t {t:.5} th {:.1} {:?} inj {:.2} prep {:.2} burn {:.2} ign {:.3} T {:.0} p {:.2} fuel {:.2}mg",
+                    to_deg(th),
+                    kind,
+                    y[o + cyl::F_INJ] * 1e6,
+                    y[o + cyl::F_PREP] * 1e6,
+                    y[o + cyl::F_BURN] * 1e6,
+                    y[o + cyl::IGN],
+                    g.t,
+                    g.p * 1e-5,
+                    modes.cyl[0].fuel_cycle * 1e6
+                );
+            }
+            if self.phase == Phase::Transient {
+                self.transient_events += 1;
+                self.event_log.push((k, kind, scheduled, th));
+            }
+        }
+        drop(modes);
+        self.last_y = y.to_vec();
+        self.last_t = t;
+        Ok(())
+    }
+
+    fn on_stop(&mut self, t: f64, y: &mut [f64]) -> Result<(), SimError> {
+        self.last_y = y.to_vec();
+        self.last_t = t;
+        if self.phase == Phase::Steady {
+            self.steady_boundary(y)?;
+        }
+        Ok(())
+    }
+
+    fn next_stop(&self, t: f64) -> Option<f64> {
+        match self.phase {
+            // ω is held constant in the search, so the boundary time is exact.
+            Phase::Steady => {
+                let th = self.last_y[self.sim.engine.layout.crank + crank::THETA];
+                let tb = self.last_t + (self.rec.next_boundary - th) / self.omega0();
+                (tb > t + 1e-12).then_some(tb)
+            }
+            Phase::Transient => (self.t_end > t).then_some(self.t_end),
+        }
+    }
+
+    fn finished(&self, t: f64) -> bool {
+        self.done || (self.phase == Phase::Transient && t >= self.t_end - 1e-12)
+    }
+
+    fn failure(&self, t: f64, y: &[f64], dy: &[f64], cause: String) -> SimError {
+        let e = &self.sim.engine;
+        let l = &e.layout;
+        let th = y.get(l.crank).copied().unwrap_or(f64::NAN);
+        // The state most likely at fault: a non-finite value, else the largest scaled rate.
+        let mut worst = (0usize, f64::NEG_INFINITY);
+        for i in 0..y.len() {
+            let bad = !y[i].is_finite() || !dy.get(i).copied().unwrap_or(0.0).is_finite();
+            let score = if bad {
+                f64::INFINITY
+            } else {
+                dy.get(i).copied().unwrap_or(0.0).abs()
+                    / (l.nominal[i] * self.sim.solver.atol + y[i].abs() * self.sim.solver.rtol)
+            };
+            if score > worst.1 {
+                worst = (i, score);
+            }
+        }
+        let t0 = self.transient_start.as_ref().map(|s| s.0).unwrap_or(0.0);
+        let th_rel = th + PI - self.rec.theta_origin + PI;
+        let cycle = (th_rel / (4.0 * PI)).floor().max(0.0) as usize;
+        SimError::Solver {
+            t_s: t - t0,
+            crank_deg: to_deg(th),
+            cycle,
+            cycle_deg: to_deg(th_rel - cycle as f64 * 4.0 * PI),
+            component: l.names.get(worst.0).cloned().unwrap_or_default(),
+            value: y.get(worst.0).copied().unwrap_or(f64::NAN),
+            cause,
+        }
+    }
+}
+
+/// A progress bar for runs on a terminal (cycles done, simulated time, current speed);
+/// none when the output is not a terminal.
+fn progress_bar(sim: &Simulation) -> Option<indicatif::ProgressBar> {
+    use std::io::IsTerminal;
+    if !sim.progress || !std::io::stderr().is_terminal() {
+        return None;
+    }
+    let cycles = (sim.duration * sim.omega0 / (4.0 * PI)).ceil() as u64;
+    let pb = indicatif::ProgressBar::new(cycles.max(1));
+    let style = indicatif::ProgressStyle::with_template("{bar:30} {pos}/{len} cycles  {msg}  [{elapsed}]")
+        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar());
+    pb.set_style(style);
+    Some(pb)
+}
+
+/// Run a simulation: steady search, then (if `transient`) the scenario's transient.
+pub fn run(sim: &Simulation, transient: bool) -> RunResult {
+    let e = &sim.engine;
+    let y0 = sim.initial_guess();
+    let t0 = 0.0;
+    let mut m0 = Modes::new(e, y0[e.layout.crank]);
+    m0.wall_capacity_divisor = sim.steady.wall_capacity_divisor;
+    m0.tc_inertia_divisor = sim.steady.tc_inertia_divisor;
+    m0.brake_ref_omega = sim.omega0;
+    m0.brake_ref_torque = e.full_load_torque(sim.omega0);
+    let modes = RefCell::new(m0);
+    let rec = Recorder::new(e, t0, &y0, sim.traces);
+    let mut runner = Runner {
+        sim,
+        modes: &modes,
+        phase: Phase::Steady,
+        rec,
+        steady_cycles: Vec::new(),
+        last_y: y0.clone(),
+        last_t: t0,
+        t_end: f64::INFINITY,
+        do_transient: transient,
+        history: Vec::new(),
+        last_metrics: None,
+        steady_report: None,
+        transient_start: None,
+        transient_events: 0,
+        event_log: Vec::new(),
+        done: false,
+        progress: progress_bar(sim),
+    };
+    let (stats, res) = integrate(e, &sim.env, &modes, t0, &y0, &sim.solver, &mut runner);
+    if let Some(pb) = &runner.progress {
+        pb.finish_and_clear();
+    }
+    // Conservation over the transient, from its first state to the last accepted one.
+    let (mass_rel_error, transient_cycles) = match &runner.transient_start {
+        Some((_, ys)) => {
+            let (m_s, _) = invariants(e, ys);
+            let (m_e, _) = invariants(e, &runner.last_y);
+            let a = e.layout.acc;
+            let throughput = (runner.last_y[a] - ys[a]).abs().max(1e-12);
+            let n_steady = runner.steady_cycles.len();
+            let all = std::mem::take(&mut runner.rec.cycles);
+            let tr: Vec<CycleRecord> = all.into_iter().skip(n_steady).collect();
+            ((m_e - m_s) / throughput, tr)
+        }
+        None => (0.0, Vec::new()),
+    };
+    let energy_rel_error = transient_cycles.iter().map(|c| c.energy_rel_error.abs()).fold(0.0, f64::max);
+    RunResult {
+        cycles: transient_cycles,
+        steady_cycles: runner.steady_cycles,
+        steady: runner.steady_report,
+        traces: runner.rec.traces.take().unwrap_or_default(),
+        stats,
+        mass_rel_error,
+        energy_rel_error,
+        transient_events: runner.transient_events,
+        map_extrapolation_steps: e.extrap.total(),
+        event_log: runner.event_log,
+        error: res.err(),
+    }
+}

@@ -1,0 +1,359 @@
+//! The solver adapter: the only module that knows diffsol.
+//!
+//! One diffsol problem holds the whole engine state vector. The Jacobian-vector product is
+//! exact (forward-mode AD with num-dual through the same generic right-hand side). Crank
+//! events are one monotone root `θ − θ_next`; after each root the state is moved back to the
+//! root (`state_mut_back`), the modes and states are changed by the [`Driver`], and `dy` is
+//! recomputed so the restart is consistent (diffsol-notes §3.3–3.4). Stop times are only used
+//! for control actions the driver asks for (steady-state rack updates), never for output.
+
+use crate::engine::{Engine, Environment, Modes};
+use crate::error::SimError;
+use crate::scalar::Dual64;
+use diffsol::{
+    FaerSparseLU, FaerSparseMat, NalgebraLU, NalgebraMat, OdeBuilder, OdeEquations, OdeSolverMethod,
+    OdeSolverStopReason, Op, Vector,
+};
+use serde::Serialize;
+use std::cell::RefCell;
+use std::time::Instant;
+
+/// Integration method.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Method {
+    /// Variable-order BDF, dense nalgebra LU (default).
+    Bdf,
+    /// TR-BDF2 (SDIRK), dense nalgebra LU.
+    TrBdf2,
+    /// ESDIRK34, dense nalgebra LU.
+    Esdirk34,
+    /// Tsitouras 5(4) explicit Runge–Kutta.
+    Tsit45,
+}
+
+impl Method {
+    /// Parse a CLI name.
+    pub fn from_name(s: &str) -> Option<Self> {
+        match s {
+            "bdf" => Some(Self::Bdf),
+            "tr_bdf2" | "trbdf2" => Some(Self::TrBdf2),
+            "esdirk34" => Some(Self::Esdirk34),
+            "tsit45" => Some(Self::Tsit45),
+            _ => None,
+        }
+    }
+    /// Name as written in outputs.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Bdf => "bdf",
+            Self::TrBdf2 => "tr_bdf2",
+            Self::Esdirk34 => "esdirk34",
+            Self::Tsit45 => "tsit45",
+        }
+    }
+}
+
+/// Linear algebra of the implicit methods.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum LinearAlgebra {
+    /// Sparse faer LU with a coloured Jacobian (default: 3.7× faster than dense on the MWM,
+    /// 0.63 s against 2.32 s for the same 6 steady cycles at 1180 rpm, rtol 1e-6).
+    Sparse,
+    /// Dense nalgebra LU, Jacobian from one J·v per column.
+    Dense,
+}
+
+/// Solver settings.
+#[derive(Clone, Debug)]
+pub struct SolverOptions {
+    /// Method.
+    pub method: Method,
+    /// Linear algebra.
+    pub linear_algebra: LinearAlgebra,
+    /// Relative tolerance.
+    pub rtol: f64,
+    /// Absolute tolerance as a fraction of each state's nominal magnitude.
+    pub atol: f64,
+}
+
+impl Default for SolverOptions {
+    fn default() -> Self {
+        Self { method: Method::Bdf, linear_algebra: LinearAlgebra::Sparse, rtol: 1e-6, atol: 1e-6 }
+    }
+}
+
+/// Solver statistics, the same for every method.
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct SolverStats {
+    /// Method name.
+    pub method: String,
+    /// Relative tolerance.
+    pub rtol: f64,
+    /// Absolute tolerance (fraction of nominal).
+    pub atol: f64,
+    /// Accepted steps.
+    pub steps: usize,
+    /// Rejected steps (error-test failures).
+    pub rejected_steps: usize,
+    /// Right-hand-side evaluations.
+    pub rhs_evals: usize,
+    /// Jacobian-vector products (exact, by AD).
+    pub jac_v_evals: usize,
+    /// Jacobian evaluations.
+    pub jacobian_evals: usize,
+    /// LU factorisations (linear-solver setups).
+    pub lu_factorizations: usize,
+    /// Newton iterations.
+    pub nonlinear_iterations: usize,
+    /// Newton convergence failures.
+    pub nonlinear_failures: usize,
+    /// Crank-angle events handled.
+    pub events: usize,
+    /// Wall time [s].
+    pub wall_time_s: f64,
+}
+
+/// What the drive loop asks of the simulation.
+pub trait Driver {
+    /// An accepted step from `t0` to `t1`; `interp(t)` gives y(t) for t in [t0, t1].
+    fn observe(&mut self, t0: f64, t1: f64, interp: &mut dyn FnMut(f64) -> Vec<f64>) -> Result<(), SimError>;
+    /// The event root fired at `t`; `y` is the state there and may be changed.
+    fn on_event(&mut self, t: f64, y: &mut [f64]) -> Result<(), SimError>;
+    /// A requested stop time was reached; `y` may be changed.
+    fn on_stop(&mut self, t: f64, y: &mut [f64]) -> Result<(), SimError>;
+    /// The next stop time wanted after `t`, if any.
+    fn next_stop(&self, t: f64) -> Option<f64>;
+    /// Whether the run is over at `t`.
+    fn finished(&self, t: f64) -> bool;
+    /// Describe a failure at state `y`, time `t`.
+    fn failure(&self, t: f64, y: &[f64], dy: &[f64], cause: String) -> SimError;
+}
+
+/// Integrate from `(t0, y0)` until the driver says it is finished.
+///
+/// `modes` is shared with the right-hand side (read) and the driver (written between steps).
+pub fn integrate(
+    engine: &Engine,
+    env: &Environment,
+    modes: &RefCell<Modes>,
+    t0: f64,
+    y0: &[f64],
+    opts: &SolverOptions,
+    driver: &mut dyn Driver,
+) -> (SolverStats, Result<(), SimError>) {
+    let n = y0.len();
+    let start = Instant::now();
+    let atol: Vec<f64> = engine.layout.nominal.iter().map(|v| v * opts.atol).collect();
+    let bufx = RefCell::new(vec![Dual64::from(0.0); n]);
+    let bufy = RefCell::new(vec![Dual64::from(0.0); n]);
+    let rhs = |x: &[f64], _p: &[f64], t: f64, y: &mut [f64]| {
+        engine.rhs(env, &modes.borrow(), t, x, y);
+    };
+    let jac_v = |x: &[f64], _p: &[f64], t: f64, v: &[f64], y: &mut [f64]| {
+        let (mut xd, mut yd) = (bufx.borrow_mut(), bufy.borrow_mut());
+        for i in 0..x.len() {
+            xd[i] = Dual64::new(x[i], v[i]);
+        }
+        engine.rhs(env, &modes.borrow(), t, &xd, &mut yd);
+        for i in 0..y.len() {
+            y[i] = yd[i].eps;
+        }
+    };
+    let theta_idx = engine.layout.crank;
+    let root = |x: &[f64], _p: &[f64], _t: f64, g: &mut [f64]| {
+        g[0] = x[theta_idx] - modes.borrow().theta_next();
+    };
+    let mut stats =
+        SolverStats { method: opts.method.name().into(), rtol: opts.rtol, atol: opts.atol, ..Default::default() };
+    // Build the problem for a matrix type, make the method's solver, drive it, collect the
+    // operator statistics. A macro rather than a generic function: diffsol's closure types
+    // and linear-solver bounds are unwieldy to name.
+    macro_rules! solve_with {
+        ($mat:ty, |$p:ident| $make:expr) => {{
+            let y0v = y0.to_vec();
+            let built = OdeBuilder::<$mat>::new()
+                .t0(t0)
+                .rtol(opts.rtol)
+                .atol(atol.clone())
+                .rhs_implicit(&rhs, &jac_v)
+                .init(move |_p, _t, y| y.copy_from_slice(&y0v), n)
+                .root(&root, 1)
+                .build();
+            match built {
+                Err(e) => Err(driver.failure(t0, y0, &vec![0.0; n], format!("cannot build the problem: {e}"))),
+                Ok(mut $p) => {
+                    $p.ode_options.max_number_timesteps = usize::MAX / 2;
+                    let r = match $make {
+                        Ok(mut s) => drive(&mut s, engine, env, modes, driver, &mut stats),
+                        Err(e) => Err(driver.failure(t0, y0, &vec![0.0; n], e.to_string())),
+                    };
+                    let ops = $p.eqn.rhs().statistics();
+                    stats.rhs_evals = ops.number_of_calls;
+                    stats.jac_v_evals = ops.number_of_jac_muls;
+                    stats.jacobian_evals = ops.number_of_matrix_evals;
+                    r
+                }
+            }
+        }};
+    }
+    // The sparse Jacobian pattern is probed once, at build time, by feeding NaN through
+    // jac_v: switch every mode on for that probe so every coupling is in the pattern.
+    let sparse = opts.linear_algebra == LinearAlgebra::Sparse;
+    let saved = modes.borrow().clone();
+    if sparse {
+        modes.borrow_mut().all_on();
+    }
+    let result = match (opts.method, sparse) {
+        (Method::Bdf, true) => solve_with!(FaerSparseMat<f64>, |p| {
+            *modes.borrow_mut() = saved.clone();
+            p.bdf::<FaerSparseLU<f64>>()
+        }),
+        (Method::TrBdf2, true) => solve_with!(FaerSparseMat<f64>, |p| {
+            *modes.borrow_mut() = saved.clone();
+            p.tr_bdf2::<FaerSparseLU<f64>>()
+        }),
+        (Method::Esdirk34, true) => solve_with!(FaerSparseMat<f64>, |p| {
+            *modes.borrow_mut() = saved.clone();
+            p.esdirk34::<FaerSparseLU<f64>>()
+        }),
+        (Method::Bdf, false) => solve_with!(NalgebraMat<f64>, |p| p.bdf::<NalgebraLU<f64>>()),
+        (Method::TrBdf2, false) => solve_with!(NalgebraMat<f64>, |p| p.tr_bdf2::<NalgebraLU<f64>>()),
+        (Method::Esdirk34, false) => solve_with!(NalgebraMat<f64>, |p| p.esdirk34::<NalgebraLU<f64>>()),
+        (Method::Tsit45, _) => solve_with!(NalgebraMat<f64>, |p| {
+            *modes.borrow_mut() = saved.clone();
+            p.tsit45()
+        }),
+    };
+    if sparse {
+        stats.method.push_str("_sparse");
+    }
+    stats.wall_time_s = start.elapsed().as_secs_f64();
+    (stats, result)
+}
+
+/// The step loop, generic over the diffsol method.
+fn drive<'a, Eqn, S>(
+    solver: &mut S,
+    engine: &Engine,
+    env: &Environment,
+    modes: &RefCell<Modes>,
+    driver: &mut dyn Driver,
+    stats: &mut SolverStats,
+) -> Result<(), SimError>
+where
+    Eqn: OdeEquations<T = f64> + 'a,
+    S: OdeSolverMethod<'a, Eqn>,
+{
+    let n = engine.layout.n;
+    let mut t_prev = solver.state().t;
+    let mut dy = vec![0.0; n];
+    let mut stop_pending = None;
+    let result = loop {
+        let now = solver.state().t;
+        if driver.finished(now) {
+            break Ok(());
+        }
+        if stop_pending.is_none() {
+            if let Some(ts) = driver.next_stop(now) {
+                if ts > now {
+                    if let Err(e) = solver.set_stop_time(ts) {
+                        break Err(driver.failure(now, &solver.state().y.clone_as_vec(), &dy, e.to_string()));
+                    }
+                    stop_pending = Some(ts);
+                }
+            }
+        }
+        let reason = match solver.step() {
+            Ok(r) => r,
+            Err(e) => {
+                let st = solver.state();
+                break Err(driver.failure(st.t, &st.y.clone_as_vec(), &st.dy.clone_as_vec(), e.to_string()));
+            }
+        };
+        match reason {
+            OdeSolverStopReason::InternalTimestep => {
+                let t1 = solver.state().t;
+                let mut interp = |t: f64| match solver.interpolate(t) {
+                    Ok(v) => v.clone_as_vec(),
+                    Err(e) => {
+                        eprintln!("interp fail at {t} (state t {}): {e}", solver.state().t);
+                        vec![]
+                    }
+                };
+                if let Err(e) = driver.observe(t_prev, t1, &mut interp) {
+                    break Err(e);
+                }
+                t_prev = t1;
+            }
+            OdeSolverStopReason::RootFound(t_root, _) => {
+                {
+                    let mut interp = |t: f64| match solver.interpolate(t) {
+                        Ok(v) => v.clone_as_vec(),
+                        Err(e) => {
+                            eprintln!("interp fail at {t} (state t {}): {e}", solver.state().t);
+                            vec![]
+                        }
+                    };
+                    if let Err(e) = driver.observe(t_prev, t_root, &mut interp) {
+                        break Err(e);
+                    }
+                }
+                if let Err(e) = solver.state_mut_back(t_root) {
+                    break Err(driver.failure(t_root, &solver.state().y.clone_as_vec(), &dy, e.to_string()));
+                }
+                let mut y = solver.state().y.clone_as_vec();
+                if let Err(e) = driver.on_event(t_root, &mut y) {
+                    break Err(e);
+                }
+                stats.events += 1;
+                engine.rhs(env, &modes.borrow(), t_root, &y, &mut dy);
+                set_state(solver, &y, &dy);
+                t_prev = t_root;
+            }
+            OdeSolverStopReason::TstopReached => {
+                let t1 = solver.state().t;
+                {
+                    let mut interp = |t: f64| match solver.interpolate(t) {
+                        Ok(v) => v.clone_as_vec(),
+                        Err(e) => {
+                            eprintln!("interp fail at {t} (state t {}): {e}", solver.state().t);
+                            vec![]
+                        }
+                    };
+                    if let Err(e) = driver.observe(t_prev, t1, &mut interp) {
+                        break Err(e);
+                    }
+                }
+                stop_pending = None;
+                let mut y = solver.state().y.clone_as_vec();
+                if let Err(e) = driver.on_stop(t1, &mut y) {
+                    break Err(e);
+                }
+                engine.rhs(env, &modes.borrow(), t1, &y, &mut dy);
+                set_state(solver, &y, &dy);
+                t_prev = t1;
+            }
+        }
+    };
+    let s = solver.get_statistics();
+    stats.steps = s.number_of_steps;
+    stats.rejected_steps = s.number_of_error_test_failures;
+    stats.lu_factorizations = s.number_of_linear_solver_setups;
+    stats.nonlinear_iterations = s.number_of_nonlinear_solver_iterations;
+    stats.nonlinear_failures = s.number_of_nonlinear_solver_fails;
+    result
+}
+
+/// Overwrite the solver's state (forces diffsol to restart consistently: BDF at order 1,
+/// root finder re-initialised) with `y` and its derivative `dy`.
+fn set_state<'a, Eqn, S>(solver: &mut S, y: &[f64], dy: &[f64])
+where
+    Eqn: OdeEquations<T = f64> + 'a,
+    S: OdeSolverMethod<'a, Eqn>,
+{
+    let st = solver.state_mut();
+    let ctx = st.y.context().clone();
+    st.y.copy_from(&Eqn::V::from_slice(y, ctx.clone()));
+    st.dy.copy_from(&Eqn::V::from_slice(dy, ctx));
+}

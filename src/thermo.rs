@@ -1,0 +1,771 @@
+//! Thermodynamic properties of the working gas: NASA 7-coefficient species polynomials and
+//! the lean air/combustion-products mixture described by one scalar, the burned-fuel mass
+//! fraction `x`.
+//!
+//! Sources: `physics.md` §1 (NASA polynomials §1.1, mixture rules §1.2, burned-fuel-fraction
+//! composition §1.3, sensible-enthalpy datum "Option A" §1.5); coefficients from NASA TM-4513
+//! (McBride, Gordon & Reno 1993) as shipped in Cantera 3.2.0's `nasa_gas.yaml`.
+//!
+//! Units are SI with the kmol: T in K, molar properties in J/kmol and J/(kmol K), specific
+//! properties in J/kg and J/(kg K), molar masses in kg/kmol.
+//!
+//! Everything that a solver differentiates is generic over [`Scalar`], so the same code gives
+//! values with `f64` and exact directional derivatives with dual numbers. Branches test only
+//! real parts, so a dual perturbation follows the branch of its base point.
+
+use crate::scalar::{Scalar, c};
+
+/// Universal gas constant R_u [J/(kmol K)].
+///
+/// The exact SI value N_A·k_B = 6.02214076e26 /kmol × 1.380649e-23 J/K (CODATA 2018, exact
+/// since the 2019 SI redefinition); it is Cantera's `ct.gas_constant`, which the reference
+/// data were made with. physics.md §1.1 rounds it to 8314.4626.
+pub const R_U: f64 = 8314.46261815324;
+
+/// Reference temperature of the sensible-enthalpy datum \[K\]: h_s,i(T_REF) = 0 (physics.md §1.5,
+/// Option A). It is also the temperature at which NASA TM-4513 sets the elements' enthalpy to 0.
+pub const T_REF: f64 = 298.15;
+
+/// Lowest temperature the inversion [`GasModel::temperature_from_u`] iterates at \[K\].
+pub const T_MIN_INVERSION: f64 = 150.0;
+
+/// Highest temperature the inversion [`GasModel::temperature_from_u`] iterates at \[K\].
+pub const T_MAX_INVERSION: f64 = 6000.0;
+
+/// NASA 7-coefficient polynomial fit of one species' ideal-gas standard-state properties,
+/// in two temperature ranges joined at `t_mid` (physics.md §1.1; NASA TM-4513):
+///
+/// ```text
+/// cp/R_u     = a1 + a2 T + a3 T² + a4 T³ + a5 T⁴
+/// h/(R_u T)  = a1 + a2 T/2 + a3 T²/3 + a4 T³/4 + a5 T⁴/5 + a6/T
+/// s°/R_u     = a1 ln T + a2 T + a3 T²/2 + a4 T³/3 + a5 T⁴/4 + a7
+/// ```
+///
+/// h is absolute (includes the enthalpy of formation; elements at 298.15 K have h = 0) and
+/// s° is at p_ref = 1 atm. The data are fitted on [200, 6000] K; outside that range the
+/// polynomials are simply evaluated (no clamping, no warning), because a solver's trial state
+/// may stray there briefly and a smooth continuation is better than a kink.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Nasa7 {
+    /// Species name as in `nasa_gas.yaml`.
+    pub name: &'static str,
+    /// Molar mass M [kg/kmol].
+    pub molar_mass: f64,
+    /// Temperature joining the two ranges \[K\].
+    pub t_mid: f64,
+    /// Coefficients a1..a7 for T ≤ t_mid.
+    pub low: [f64; 7],
+    /// Coefficients a1..a7 for T > t_mid.
+    pub high: [f64; 7],
+}
+
+/// O2 from NASA TM-4513 (`nasa_gas.yaml`, note TPIS89), 200–1000–6000 K; digits exactly as in
+/// `shared/data/cantera/nasa7_coefficients.json`.
+pub const O2: Nasa7 = Nasa7 {
+    name: "O2",
+    molar_mass: 31.998,
+    t_mid: 1000.0,
+    low: [3.78245636, -0.00299673415, 9.847302e-06, -9.68129508e-09, 3.24372836e-12, -1063.94356, 3.65767573],
+    high: [3.66096083, 0.000656365523, -1.41149485e-07, 2.05797658e-11, -1.29913248e-15, -1215.97725, 3.41536184],
+};
+
+/// N2 from NASA TM-4513 (`nasa_gas.yaml`, note TPIS78), 200–1000–6000 K.
+pub const N2: Nasa7 = Nasa7 {
+    name: "N2",
+    molar_mass: 28.014,
+    t_mid: 1000.0,
+    low: [3.53100528, -0.000123660987, -5.02999437e-07, 2.43530612e-09, -1.40881235e-12, -1046.97628, 2.96747468],
+    high: [2.95257626, 0.00139690057, -4.92631691e-07, 7.86010367e-11, -4.60755321e-15, -923.948645, 5.87189252],
+};
+
+/// CO2 from NASA TM-4513 (`nasa_gas.yaml`, note L 7/88), 200–1000–6000 K.
+pub const CO2: Nasa7 = Nasa7 {
+    name: "CO2",
+    molar_mass: 44.009,
+    t_mid: 1000.0,
+    low: [2.35677352, 0.00898459677, -7.12356269e-06, 2.45919022e-09, -1.43699548e-13, -48371.9697, 9.90105222],
+    high: [4.63659493, 0.00274131991, -9.95828531e-07, 1.60373011e-10, -9.16103468e-15, -49024.9341, -1.93534855],
+};
+
+/// H2O from NASA TM-4513 (`nasa_gas.yaml`, note L 8/89), 200–1000–6000 K.
+pub const H2O: Nasa7 = Nasa7 {
+    name: "H2O",
+    molar_mass: 18.015,
+    t_mid: 1000.0,
+    low: [4.19864056, -0.0020364341, 6.52040211e-06, -5.48797062e-09, 1.77197817e-12, -30293.7267, -0.849032208],
+    high: [2.67703787, 0.00297318329, -7.7376969e-07, 9.44336689e-11, -4.26900959e-15, -29885.8938, 6.88255571],
+};
+
+/// CO from NASA TM-4513 (`nasa_gas.yaml`, note TPIS79), 200–1000–6000 K. Not part of the lean
+/// mixture of [`GasModel`]; kept for rich-product models (physics.md §1.4).
+pub const CO: Nasa7 = Nasa7 {
+    name: "CO",
+    molar_mass: 28.01,
+    t_mid: 1000.0,
+    low: [3.57953347, -0.00061035368, 1.01681433e-06, 9.07005884e-10, -9.04424499e-13, -14344.086, 3.50840928],
+    high: [3.04848583, 0.00135172818, -4.85794075e-07, 7.88536486e-11, -4.69807489e-15, -14266.1171, 6.0170979],
+};
+
+/// cp/R_u of one coefficient set: a1 + a2 T + a3 T² + a4 T³ + a5 T⁴ [-] (Horner form).
+#[inline]
+fn cp_r<S: Scalar>(a: &[f64; 7], t: S) -> S {
+    t * (t * (t * (t * a[4] + a[3]) + a[2]) + a[1]) + a[0]
+}
+
+/// h/R_u of one coefficient set: a1 T + a2 T²/2 + a3 T³/3 + a4 T⁴/4 + a5 T⁵/5 + a6 \[K\].
+/// Written without the 1/T of the textbook form so that T → 0 stays finite.
+#[inline]
+fn h_r<S: Scalar>(a: &[f64; 7], t: S) -> S {
+    t * (t * (t * (t * (t * (a[4] / 5.0) + a[3] / 4.0) + a[2] / 3.0) + a[1] / 2.0) + a[0]) + a[5]
+}
+
+/// s°/R_u of one coefficient set: a1 ln T + a2 T + a3 T²/2 + a4 T³/3 + a5 T⁴/4 + a7 [-].
+#[inline]
+fn s_r<S: Scalar>(a: &[f64; 7], t: S) -> S {
+    t.ln() * a[0] + t * (t * (t * (t * (a[4] / 4.0) + a[3] / 3.0) + a[2] / 2.0) + a[1]) + a[6]
+}
+
+impl Nasa7 {
+    /// The coefficient set used at temperature `t` \[K\].
+    ///
+    /// `T ≤ t_mid` takes the low set, like Cantera (`NasaPoly2::updateProperties` tests
+    /// `T <= m_midT`). The two fits differ at t_mid by up to ~5e-9 relative (TM-4513 data),
+    /// so the choice at exactly t_mid is visible at the reference data's precision (its grid
+    /// contains 1000 K); taking Cantera's side makes the comparison exact there too.
+    #[inline]
+    fn coeffs(&self, t: f64) -> &[f64; 7] {
+        if t <= self.t_mid { &self.low } else { &self.high }
+    }
+
+    /// Specific gas constant R = R_u/M [J/(kg K)].
+    pub fn r_specific(&self) -> f64 {
+        R_U / self.molar_mass
+    }
+
+    /// Molar isobaric heat capacity cp = R_u (a1 + a2 T + a3 T² + a4 T³ + a5 T⁴)
+    /// [J/(kmol K)], T in K (NASA TM-4513; physics.md §1.1).
+    pub fn cp_molar<S: Scalar>(&self, t: S) -> S {
+        cp_r(self.coeffs(t.re()), t) * R_U
+    }
+
+    /// Absolute molar enthalpy h = R_u (a1 T + a2 T²/2 + a3 T³/3 + a4 T⁴/4 + a5 T⁵/5 + a6)
+    /// [J/kmol], including the enthalpy of formation at 298.15 K (NASA TM-4513; physics.md §1.1).
+    pub fn h_molar<S: Scalar>(&self, t: S) -> S {
+        h_r(self.coeffs(t.re()), t) * R_U
+    }
+
+    /// Standard-state molar entropy at p° = 1 atm,
+    /// s° = R_u (a1 ln T + a2 T + a3 T²/2 + a4 T³/3 + a5 T⁴/4 + a7) [J/(kmol K)]
+    /// (NASA TM-4513; physics.md §1.1). NaN for T ≤ 0.
+    pub fn s_molar<S: Scalar>(&self, t: S) -> S {
+        s_r(self.coeffs(t.re()), t) * R_U
+    }
+
+    /// Specific isobaric heat capacity cp/M [J/(kg K)].
+    pub fn cp_mass<S: Scalar>(&self, t: S) -> S {
+        self.cp_molar(t) / self.molar_mass
+    }
+
+    /// Absolute specific enthalpy h/M [J/kg] (datum: elements at 298.15 K, as NASA TM-4513).
+    pub fn h_mass<S: Scalar>(&self, t: S) -> S {
+        self.h_molar(t) / self.molar_mass
+    }
+
+    /// Absolute specific internal energy u = h − R T with R = R_u/M [J/kg] (ideal gas,
+    /// physics.md §1.1).
+    pub fn u_mass<S: Scalar>(&self, t: S) -> S {
+        self.h_mass(t) - t * self.r_specific()
+    }
+}
+
+/// Number of species of the lean mixture, in the order O2, N2, CO2, H2O.
+pub const N_SPECIES: usize = 4;
+
+/// Lean mixture of air and complete-combustion products of a CnHm fuel, described by the
+/// burned-fuel mass fraction x = m_fuel,burned / m (physics.md §1.3).
+///
+/// Burning fuel mass m_fb in air, CnHm + (n + m/4) O2 → n CO2 + (m/2) H2O, consumes
+/// (n + m/4) M_O2/M_f kg O2 and forms n M_CO2/M_f kg CO2 and (m/2) M_H2O/M_f kg H2O per kg
+/// fuel; N2 is inert. With m_air = (1 − x) m the mass fractions are linear in x:
+///
+/// ```text
+/// Y_i(x) = Y_i,air (1 − x) + e_i x
+/// e_O2 = −(n + m/4) M_O2/M_f,  e_N2 = 0,  e_CO2 = n M_CO2/M_f,  e_H2O = (m/2) M_H2O/M_f
+/// ```
+///
+/// Σ e_i = 1 (mass balance), so Σ Y_i = 1 for every x. The model is valid for
+/// 0 ≤ x ≤ x_st; above x_st the same linear formulas are continued (Y_O2 < 0, non-physical)
+/// rather than cut off, so that every property stays smooth for the solver's trial states.
+/// Argon and other minor air constituents are ignored: air is O2 + N2 only.
+///
+/// Enthalpy datum (physics.md §1.5, Option A): sensible enthalpies
+/// h_s,i(T) = h_i(T) − h_i(298.15 K), so heats of formation are excluded and the combustion
+/// heat must be supplied as an explicit source ṁ_burn·LHV.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GasModel {
+    /// Species O2, N2, CO2, H2O.
+    species: [Nasa7; N_SPECIES],
+    /// R_i = R_u/M_i [J/(kg K)].
+    r_species: [f64; N_SPECIES],
+    /// Absolute h_i(T_REF) [J/kg], subtracted to form sensible enthalpies.
+    h_ref: [f64; N_SPECIES],
+    /// Y_i,air [-].
+    y_air: [f64; N_SPECIES],
+    /// dY_i/dx = e_i − Y_i,air [-].
+    dy_dx: [f64; N_SPECIES],
+    /// Mole fraction of O2 in the (O2 + N2) air [-].
+    air_o2_mole_fraction: f64,
+    /// Carbon atoms n in CnHm.
+    fuel_c: f64,
+    /// Hydrogen atoms m in CnHm.
+    fuel_h: f64,
+    /// M_f [kg/kmol].
+    fuel_molar_mass: f64,
+    /// Stoichiometric burned fraction x_st [-].
+    x_st: f64,
+}
+
+impl GasModel {
+    /// Build the mixture model for air with O2 mole fraction `air_o2_mole_fraction` (rest N2)
+    /// and a fuel CnHm with n = `fuel_c`, m = `fuel_h` (physics.md §1.3).
+    ///
+    /// Y_O2,air = X_O2 M_O2 / (X_O2 M_O2 + (1 − X_O2) M_N2). The fuel molar mass is
+    /// M_f = n M_C + m M_H with M_C = M_CO2 − M_O2 and M_H = (M_H2O − M_O2/2)/2, i.e. the atomic
+    /// weights implied by the species molar masses (C 12.011, H 1.008, O 15.999, as Cantera),
+    /// so that the reaction conserves mass to round-off.
+    ///
+    /// Expects 0 < X_O2 ≤ 1, n ≥ 0, m ≥ 0, n + m > 0; other inputs give meaningless (possibly
+    /// non-finite) properties rather than a panic.
+    pub fn new(air_o2_mole_fraction: f64, fuel_c: f64, fuel_h: f64) -> Self {
+        let species = [O2, N2, CO2, H2O];
+        let m_o2 = O2.molar_mass;
+        let m_n2 = N2.molar_mass;
+        let m_c = CO2.molar_mass - m_o2;
+        let m_h = 0.5 * (H2O.molar_mass - 0.5 * m_o2);
+        let fuel_molar_mass = fuel_c * m_c + fuel_h * m_h;
+
+        let x_o2 = air_o2_mole_fraction;
+        let m_air = x_o2 * m_o2 + (1.0 - x_o2) * m_n2;
+        let y_air = [x_o2 * m_o2 / m_air, (1.0 - x_o2) * m_n2 / m_air, 0.0, 0.0];
+
+        // Product yields e_i per kg of fuel burned (O2 consumed counts negative).
+        let o2_stoich = fuel_c + 0.25 * fuel_h;
+        let e = [
+            -o2_stoich * m_o2 / fuel_molar_mass,
+            0.0,
+            fuel_c * CO2.molar_mass / fuel_molar_mass,
+            0.5 * fuel_h * H2O.molar_mass / fuel_molar_mass,
+        ];
+        let dy_dx = [e[0] - y_air[0], e[1] - y_air[1], e[2] - y_air[2], e[3] - y_air[3]];
+        // Y_O2(x_st) = 0: Y_O2,air (1 − x) = (−e_O2) x.
+        let x_st = y_air[0] / (y_air[0] - e[0]);
+
+        Self {
+            species,
+            r_species: species.map(|s| s.r_specific()),
+            h_ref: species.map(|s| s.h_mass(T_REF)),
+            y_air,
+            dy_dx,
+            air_o2_mole_fraction,
+            fuel_c,
+            fuel_h,
+            fuel_molar_mass,
+            x_st,
+        }
+    }
+
+    /// The project's default: dry air O2:N2 = 1:3.76 by mole (X_O2 = 1/4.76, as Cantera's
+    /// reference mixtures and Heywood 1988 §3.1) burning n-dodecane C12H26 as the diesel
+    /// surrogate (physics.md §1.1, §1.3).
+    pub fn diesel() -> Self {
+        Self::new(1.0 / 4.76, 12.0, 26.0)
+    }
+
+    /// The species, in the order of every per-species array: O2, N2, CO2, H2O.
+    pub fn species(&self) -> &[Nasa7; N_SPECIES] {
+        &self.species
+    }
+
+    /// O2 mole fraction of the air X_O2 [-], as given to [`GasModel::new`].
+    pub fn air_o2_mole_fraction(&self) -> f64 {
+        self.air_o2_mole_fraction
+    }
+
+    /// Fuel formula (n, m) of CnHm.
+    pub fn fuel_formula(&self) -> (f64, f64) {
+        (self.fuel_c, self.fuel_h)
+    }
+
+    /// Fuel molar mass M_f = n M_C + m M_H [kg/kmol] (170.34 for C12H26).
+    pub fn fuel_molar_mass(&self) -> f64 {
+        self.fuel_molar_mass
+    }
+
+    /// Mass fractions of fresh air, Y_i,air [-], order O2, N2, CO2, H2O (physics.md §1.3).
+    pub fn air_mass_fractions(&self) -> [f64; N_SPECIES] {
+        self.y_air
+    }
+
+    /// Constant slopes dY_i/dx = e_i − Y_i,air [-], order O2, N2, CO2, H2O (physics.md §1.3,
+    /// §2.1: (∂u/∂x)_T = Σ u_i dY_i/dx).
+    pub fn mass_fraction_slopes(&self) -> [f64; N_SPECIES] {
+        self.dy_dx
+    }
+
+    /// Mass fractions Y_i(x) = Y_i,air + (dY_i/dx) x [-], order O2, N2, CO2, H2O, for
+    /// burned-fuel fraction x [-] (physics.md §1.3). Linear continuation outside [0, x_st].
+    pub fn mass_fractions<S: Scalar>(&self, x: S) -> [S; N_SPECIES] {
+        std::array::from_fn(|i| x * self.dy_dx[i] + self.y_air[i])
+    }
+
+    /// Stoichiometric burned-fuel fraction x_st = Y_O2,air / (Y_O2,air + (n + m/4) M_O2/M_f)
+    /// [-], where Y_O2(x_st) = 0 (physics.md §1.3; 0.0628 for C12H26 in air).
+    pub fn x_stoich(&self) -> f64 {
+        self.x_st
+    }
+
+    /// Stoichiometric fuel/air mass ratio F_st = x_st/(1 − x_st) [-] (physics.md §1.1: 0.0670).
+    pub fn f_stoich(&self) -> f64 {
+        self.x_st / (1.0 - self.x_st)
+    }
+
+    /// Stoichiometric air/fuel mass ratio AFR_st = (1 − x_st)/x_st
+    /// = (n + m/4) M_O2 / (M_f Y_O2,air) [-] (physics.md §1.1: 14.92 for C12H26).
+    pub fn afr_stoich(&self) -> f64 {
+        (1.0 - self.x_st) / self.x_st
+    }
+
+    /// Burned fraction of complete lean products at air excess ratio λ ≥ 1 [-]:
+    /// x = F/(1 + F), F = F_st/λ (products of fuel mass F per kg of air).
+    pub fn x_from_lambda(&self, lambda: f64) -> f64 {
+        let f = self.f_stoich() / lambda;
+        f / (1.0 + f)
+    }
+
+    /// Burned air excess ratio λ_b = F_st/F_b with F_b = x/(1 − x) [-] (physics.md §1.3:
+    /// a mix of air and lean products equals the products at λ_b). Infinite for x = 0.
+    pub fn lambda_from_x<S: Scalar>(&self, x: S) -> S {
+        (-x + 1.0) / x * self.f_stoich()
+    }
+
+    /// Mixture molar mass M = 1 / Σ (Y_i/M_i) [kg/kmol] (physics.md §1.2).
+    pub fn molar_mass<S: Scalar>(&self, x: S) -> S {
+        self.r_gas(x).recip() * R_U
+    }
+
+    /// Specific gas constant R(x) = R_u Σ Y_i/M_i [J/(kg K)] (physics.md §1.2); linear in x.
+    pub fn r_gas<S: Scalar>(&self, x: S) -> S {
+        let y = self.mass_fractions(x);
+        (0..N_SPECIES).fold(S::zero(), |acc, i| acc + y[i] * self.r_species[i])
+    }
+
+    /// O2 mole fraction X_O2 = (Y_O2/M_O2) M(x) [-] (physics.md §1.2); 0 at x_st.
+    pub fn o2_mole_fraction<S: Scalar>(&self, x: S) -> S {
+        let y_o2 = self.mass_fractions(x)[0];
+        y_o2 * self.r_species[0] / self.r_gas(x)
+    }
+
+    /// Species specific heats cp_i(T) [J/(kg K)], order O2, N2, CO2, H2O (NASA TM-4513).
+    pub fn cp_species<S: Scalar>(&self, t: S) -> [S; N_SPECIES] {
+        std::array::from_fn(|i| self.species[i].cp_mass(t))
+    }
+
+    /// Species sensible enthalpies h_s,i(T) = h_i(T) − h_i(298.15 K) [J/kg], order O2, N2,
+    /// CO2, H2O (physics.md §1.5 Option A). Use these for the enthalpy carried by a stream of
+    /// a given species set; for a stream of mixture x use [`GasModel::h_sensible`].
+    pub fn h_sensible_species<S: Scalar>(&self, t: S) -> [S; N_SPECIES] {
+        std::array::from_fn(|i| self.species[i].h_mass(t) - self.h_ref[i])
+    }
+
+    /// Sensible enthalpy and cp of the mixture in one pass over the species:
+    /// (Σ Y_i h_s,i(T) [J/kg], Σ Y_i cp_i(T) [J/(kg K)]).
+    #[inline]
+    fn hs_cp<S: Scalar>(&self, t: S, x: S) -> (S, S) {
+        let y = self.mass_fractions(x);
+        let t_re = t.re();
+        let mut h = S::zero();
+        let mut cp = S::zero();
+        for ((yi, sp), h_ref) in y.iter().zip(&self.species).zip(&self.h_ref) {
+            let a = sp.coeffs(t_re);
+            let scale = R_U / sp.molar_mass;
+            h += *yi * (h_r(a, t) * scale - *h_ref);
+            cp += *yi * (cp_r(a, t) * scale);
+        }
+        (h, cp)
+    }
+
+    /// Mixture isobaric specific heat cp(T, x) = Σ Y_i(x) cp_i(T) [J/(kg K)] (physics.md §1.2).
+    pub fn cp<S: Scalar>(&self, t: S, x: S) -> S {
+        let y = self.mass_fractions(x);
+        let cp = self.cp_species(t);
+        (0..N_SPECIES).fold(S::zero(), |acc, i| acc + y[i] * cp[i])
+    }
+
+    /// Mixture isochoric specific heat cv = cp − R(x) [J/(kg K)] (ideal gas, physics.md §1.2).
+    pub fn cv<S: Scalar>(&self, t: S, x: S) -> S {
+        self.cp(t, x) - self.r_gas(x)
+    }
+
+    /// Ratio of specific heats γ = cp/cv [-] (physics.md §1.2).
+    pub fn gamma<S: Scalar>(&self, t: S, x: S) -> S {
+        let cp = self.cp(t, x);
+        cp / (cp - self.r_gas(x))
+    }
+
+    /// Mixture sensible enthalpy h_s(T, x) = Σ Y_i(x) [h_i(T) − h_i(298.15 K)] [J/kg]
+    /// (physics.md §1.5 Option A: datum h_s = 0 at 298.15 K for every composition, so no
+    /// heat of formation is included).
+    pub fn h_sensible<S: Scalar>(&self, t: S, x: S) -> S {
+        self.hs_cp(t, x).0
+    }
+
+    /// Mixture sensible internal energy u_s(T, x) = h_s(T, x) − R(x) T [J/kg]
+    /// (physics.md §1.5 Option A). Same datum as [`GasModel::h_sensible`], so
+    /// u_s(298.15 K) = −R T_REF ≠ 0 and h_s = u_s + p/ρ holds exactly.
+    pub fn u_sensible<S: Scalar>(&self, t: S, x: S) -> S {
+        self.h_sensible(t, x) - self.r_gas(x) * t
+    }
+
+    /// (∂h_s/∂x)_T = Σ (dY_i/dx) h_s,i(T) [J/kg] (exact: h_s is linear in x).
+    pub fn dh_dx<S: Scalar>(&self, t: S) -> S {
+        let hs = self.h_sensible_species(t);
+        (0..N_SPECIES).fold(S::zero(), |acc, i| acc + hs[i] * self.dy_dx[i])
+    }
+
+    /// (∂u_s/∂x)_T = Σ (dY_i/dx) [h_s,i(T) − R_i T] [J/kg] (physics.md §2.1; exact because
+    /// u_s is linear in x). `x` is accepted for symmetry with the other properties and
+    /// does not change the value.
+    pub fn du_dx<S: Scalar>(&self, t: S, x: S) -> S {
+        let _ = x;
+        let hs = self.h_sensible_species(t);
+        (0..N_SPECIES).fold(S::zero(), |acc, i| acc + (hs[i] - t * self.r_species[i]) * self.dy_dx[i])
+    }
+
+    /// u_s(T, x) [J/kg] and cv(T, x) [J/(kg K)] in f64, one pass (for the Newton iteration).
+    #[inline]
+    fn u_cv_f64(&self, t: f64, x: f64) -> (f64, f64) {
+        let (h, cp) = self.hs_cp(t, x);
+        let r = self.r_gas(x);
+        (h - r * t, cp - r)
+    }
+
+    /// Temperature T \[K\] with u_s(T, x) = u, for sensible internal energy `u` [J/kg] and
+    /// burned fraction `x` [-]; `t_guess` \[K\] is a starting point (e.g. the previous step's T).
+    ///
+    /// Method (physics.md §1.2): Newton's method in f64 on u_s(T, x.re()) − u.re() = 0 with
+    /// du_s/dT = cv, from `t_guess`, to |ΔT| < 1e-10 K (3–4 iterations from a nearby guess).
+    /// Each iterate also tightens a bracket [lo, hi]; a Newton step that leaves the bracket,
+    /// is non-finite or meets cv ≤ 0 is replaced by bisection, so the iteration cannot diverge.
+    /// Iterates are clamped to [`T_MIN_INVERSION`, `T_MAX_INVERSION`] = [150, 6000] K.
+    ///
+    /// The f64 result T0 is then refined by one Newton step in the scalar type,
+    /// `T = T0 + (u − u_s(T0, x))/cv(T0, x)`. Its real part moves by round-off only, and its
+    /// dual part is the exact implicit derivative: dT = du/cv − (∂u_s/∂x)_T dx/cv
+    /// (implicit-function theorem), so a dual-number Jacobian needs no iteration derivative.
+    ///
+    /// Edge cases (never panics):
+    /// * `u` or `x` not finite: returns NaN, so the solver rejects the step.
+    /// * `t_guess` not finite: starts from 1000 K instead (the guess only affects speed).
+    /// * u below u_s(150 K) or above u_s(6000 K): T0 stays at the bound, and the final step
+    ///   continues T linearly with cv frozen at the bound (C¹ and monotone in u, so a
+    ///   Jacobian never sees a zero derivative); such a T lies outside [150, 6000] K and
+    ///   signals a state the caller should reject.
+    pub fn temperature_from_u<S: Scalar>(&self, u: S, x: S, t_guess: f64) -> S {
+        let (u_re, x_re) = (u.re(), x.re());
+        if !u_re.is_finite() || !x_re.is_finite() {
+            return c(f64::NAN);
+        }
+        let t0: S = c(self.solve_t_f64(u_re, x_re, t_guess));
+        let (h, cp) = self.hs_cp(t0, x);
+        let r = self.r_gas(x);
+        t0 + (u - (h - r * t0)) / (cp - r)
+    }
+
+    /// Safeguarded Newton iteration of [`GasModel::temperature_from_u`], in f64 \[K\].
+    fn solve_t_f64(&self, u: f64, x: f64, t_guess: f64) -> f64 {
+        /// Convergence threshold on the temperature step \[K\].
+        const TOL: f64 = 1e-10;
+        /// Newton converges in < 10 iterations from any guess in range; the rest is margin
+        /// for bisection steps in pathological cases (cv ≤ 0 for x far outside [0, 1]).
+        const MAX_ITER: usize = 40;
+        /// Start used when the caller's guess is not finite \[K\].
+        const DEFAULT_GUESS: f64 = 1000.0;
+
+        let guess = if t_guess.is_finite() { t_guess } else { DEFAULT_GUESS };
+        let mut t = guess.clamp(T_MIN_INVERSION, T_MAX_INVERSION);
+        // Bracket: u_s(lo) ≤ u < u_s(hi) once the end is "known" (has been evaluated);
+        // an unknown end is the clamp bound, which a Newton step may jump to once.
+        let (mut lo, mut lo_known) = (T_MIN_INVERSION, false);
+        let (mut hi, mut hi_known) = (T_MAX_INVERSION, false);
+        for _ in 0..MAX_ITER {
+            let (us, cv) = self.u_cv_f64(t, x);
+            let f = us - u;
+            if !f.is_finite() {
+                return f64::NAN;
+            }
+            if f <= 0.0 {
+                lo = t;
+                lo_known = true;
+            } else {
+                hi = t;
+                hi_known = true;
+            }
+            // Standing on a clamp bound with the root beyond it: the bound is the answer.
+            if (t <= T_MIN_INVERSION && f > 0.0) || (t >= T_MAX_INVERSION && f < 0.0) {
+                return t;
+            }
+            let newton = t - f / cv;
+            // Converged (tested before the bracket logic: a converged step lands on the end of
+            // the bracket that t itself just became).
+            if cv > 0.0 && (newton - t).abs() < TOL {
+                return newton;
+            }
+            let t_new = if cv > 0.0 && newton > lo && newton < hi {
+                newton
+            } else if cv > 0.0 && newton <= lo && !lo_known {
+                T_MIN_INVERSION
+            } else if cv > 0.0 && newton >= hi && !hi_known {
+                T_MAX_INVERSION
+            } else {
+                0.5 * (lo + hi)
+            };
+            if (t_new - t).abs() < TOL {
+                return t_new;
+            }
+            t = t_new;
+        }
+        t
+    }
+}
+
+impl Default for GasModel {
+    /// [`GasModel::diesel`].
+    fn default() -> Self {
+        Self::diesel()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scalar::Dual64;
+
+    const ALL: [Nasa7; 5] = [O2, N2, CO2, H2O, CO];
+
+    fn rel(a: f64, b: f64) -> f64 {
+        (a - b).abs() / b.abs()
+    }
+
+    #[test]
+    fn polynomials_continuous_at_t_mid() {
+        // TM-4513 fits are constrained to join at t_mid; what is left is the rounding of the
+        // published 9-digit coefficients (≤ 5e-9 relative).
+        let mut worst: f64 = 0.0;
+        for sp in ALL {
+            let t = sp.t_mid;
+            worst = worst.max(rel(cp_r(&sp.high, t), cp_r(&sp.low, t)));
+            worst = worst.max(rel(h_r(&sp.high, t), h_r(&sp.low, t)));
+            worst = worst.max(rel(s_r(&sp.high, t), s_r(&sp.low, t)));
+        }
+        println!("max relative jump at T_mid: {worst:.2e}");
+        assert!(worst < 1e-8, "jump {worst}");
+    }
+
+    #[test]
+    fn species_derivatives_consistent() {
+        // dh/dT = cp and ds/dT = cp/T, checked with dual numbers in both ranges.
+        for sp in ALL {
+            for t in [300.0, 800.0, 1500.0, 3000.0] {
+                let td = Dual64::new(t, 1.0);
+                let cp = sp.cp_molar(t);
+                assert!(rel(sp.h_molar(td).eps, cp) < 1e-12);
+                assert!(rel(sp.s_molar(td).eps, cp / t) < 1e-12);
+                assert!(rel(sp.u_mass(td).eps, sp.cp_mass(t) - sp.r_specific()) < 1e-12);
+            }
+        }
+    }
+
+    #[test]
+    fn mass_fractions_sum_to_one() {
+        for gas in [GasModel::diesel(), GasModel::new(0.21, 12.0, 26.0)] {
+            for k in 0..=20 {
+                let x = gas.x_stoich() * k as f64 / 20.0;
+                let s: f64 = gas.mass_fractions(x).iter().sum();
+                assert!((s - 1.0).abs() < 1e-15, "sum {s} at x {x}");
+            }
+            let y = gas.mass_fractions(gas.x_stoich());
+            assert!(y[0].abs() < 1e-15, "O2 left at x_st: {}", y[0]);
+            assert!(gas.o2_mole_fraction(gas.x_stoich()).abs() < 1e-15);
+            assert!((gas.o2_mole_fraction(0.0) - gas.air_o2_mole_fraction()).abs() < 1e-15);
+        }
+    }
+
+    #[test]
+    fn composition_matches_physics_md_for_21_79_air() {
+        // physics.md §1.3 coefficients (6 significant digits) for X_O2 = 0.21.
+        let gas = GasModel::new(0.21, 12.0, 26.0);
+        let ya = gas.air_mass_fractions();
+        let e: Vec<f64> = (0..N_SPECIES).map(|i| gas.mass_fraction_slopes()[i] + ya[i]).collect();
+        assert!(rel(ya[0], 0.232909) < 3e-6);
+        assert!(rel(ya[1], 0.767091) < 3e-6);
+        assert!(rel(-e[0], 3.47518) < 3e-6);
+        assert!(rel(e[2], 3.10032) < 3e-6);
+        assert!(rel(e[3], 1.37487) < 3e-6);
+        assert!(rel(gas.x_stoich(), 0.062811) < 1e-5);
+        assert!(rel(gas.f_stoich(), 0.067021) < 1e-5);
+        assert!(rel(gas.molar_mass(0.0), 28.8506) < 1e-5);
+        assert!(rel(gas.r_gas(0.0), 288.19) < 2e-5);
+        assert!(rel(gas.molar_mass(gas.x_stoich()), 28.669) < 2e-5);
+        assert!(rel(gas.fuel_molar_mass(), 170.34) < 1e-15);
+    }
+
+    #[test]
+    fn stoichiometry_of_dodecane() {
+        let gas = GasModel::diesel();
+        println!("x_st = {:.6}, AFR_st = {:.4}, F_st = {:.6}", gas.x_stoich(), gas.afr_stoich(), gas.f_stoich());
+        assert!(rel(gas.x_stoich(), 0.0628) < 0.005);
+        assert!(rel(gas.afr_stoich(), 14.9) < 0.005);
+        assert!(rel(gas.x_from_lambda(1.0), gas.x_stoich()) < 1e-15);
+        let x2 = gas.x_from_lambda(2.0);
+        assert!(rel(gas.lambda_from_x(x2), 2.0) < 1e-14);
+    }
+
+    #[test]
+    fn cp_and_gamma_match_physics_md_table() {
+        // physics.md §1.1 table: Cantera with GRI-Mech 3.0 thermo, 21/79 air, 5 digits.
+        // We use NASA TM-4513 fits, which differ from GRI's by up to ~0.2 % in cp here (the
+        // measured worst case is printed); 0.3 % is that spread with margin, well above the
+        // table's 5e-5 rounding.
+        let table = [
+            (300.0, 1010.1, 1.3992, 1071.9, 1.3709),
+            (500.0, 1037.8, 1.3845, 1126.8, 1.3466),
+            (800.0, 1105.3, 1.3527, 1218.9, 1.3122),
+            (1000.0, 1151.0, 1.3340, 1279.1, 1.2932),
+            (1500.0, 1219.3, 1.3095, 1378.3, 1.2665),
+            (2000.0, 1260.6, 1.2964, 1438.7, 1.2525),
+            (2500.0, 1286.6, 1.2886, 1474.9, 1.2448),
+        ];
+        let gas = GasModel::new(0.21, 12.0, 26.0);
+        let xs = gas.x_stoich();
+        let (mut wcp, mut wg) = (0.0_f64, 0.0_f64);
+        for (t, cp_a, g_a, cp_p, g_p) in table {
+            wcp = wcp.max(rel(gas.cp(t, 0.0), cp_a)).max(rel(gas.cp(t, xs), cp_p));
+            wg = wg.max(rel(gas.gamma(t, 0.0), g_a)).max(rel(gas.gamma(t, xs), g_p));
+        }
+        println!("vs physics.md table: max rel err cp {wcp:.2e}, gamma {wg:.2e}");
+        assert!(wcp < 3e-3 && wg < 3e-3, "cp {wcp}, gamma {wg}");
+    }
+
+    #[test]
+    fn u_round_trip() {
+        let gas = GasModel::diesel();
+        let mut worst: f64 = 0.0;
+        for k in 0..=5 {
+            let x = gas.x_stoich() * k as f64 / 5.0;
+            let mut t = 250.0;
+            while t <= 3000.0 {
+                let u = gas.u_sensible(t, x);
+                for guess in [t, 300.0, 1000.0, 2900.0, 150.0, 6000.0, f64::NAN, 1e9] {
+                    let back: f64 = gas.temperature_from_u(u, x, guess);
+                    if (t - 1000.0).abs() < 1e-3 {
+                        // The two TM-4513 fits differ by ~1e-9 relative at T_mid = 1000 K, so
+                        // u_s(T) jumps there and a second root within ~1e-6 K above T_mid can
+                        // exist: accept either root, judged by the residual.
+                        let res = (gas.u_sensible(back, x) - u).abs() / u.abs();
+                        assert!((back - t).abs() < 1e-5 && res < 1e-14, "{back} {res}");
+                    } else {
+                        worst = worst.max((back - t).abs());
+                    }
+                }
+                // Alternate grid points and off-grid points (T = …, 274.37, 300, 324.37, …).
+                t += if (t - 250.0) % 50.0 == 0.0 { 24.37 } else { 25.63 };
+            }
+        }
+        println!("u round trip: max |ΔT| = {worst:.2e} K");
+        assert!(worst < 1e-9, "{worst}");
+    }
+
+    #[test]
+    fn dual_derivatives_of_inversion() {
+        let gas = GasModel::diesel();
+        let mut worst: f64 = 0.0;
+        for k in 0..=4 {
+            let x = gas.x_stoich() * k as f64 / 4.0;
+            for t in [260.0, 700.0, 999.9, 1000.0, 1000.1, 1800.0, 2900.0] {
+                let u = gas.u_sensible(t, x);
+                let dt_du = gas.temperature_from_u(Dual64::new(u, 1.0), Dual64::from(x), 500.0);
+                let dt_dx = gas.temperature_from_u(Dual64::from(u), Dual64::new(x, 1.0), 500.0);
+                // The derivatives at the solution T (= t up to 1e-12 K, except at T_mid where
+                // the root may sit ~1e-6 K above it, on the other fit: see u_round_trip).
+                let cv = gas.cv(dt_du.re, x);
+                let dudx = gas.du_dx(dt_du.re, x);
+                worst = worst.max(rel(dt_du.eps, 1.0 / cv));
+                worst = worst.max(rel(dt_dx.eps, -dudx / cv));
+                // Independent check of the implicit derivative by central differences.
+                if (t - 1000.0).abs() < 1.0 {
+                    continue; // a difference across T_mid sees the ~1e-9 fit jump
+                }
+                let h = 1e-3 * cv;
+                let fd = (gas.temperature_from_u(u + h, x, t) - gas.temperature_from_u(u - h, x, t)) / (2.0 * h);
+                assert!(rel(fd, dt_du.eps) < 1e-6, "fd {fd} vs {}", dt_du.eps);
+            }
+        }
+        println!("dual dT/du, dT/dx vs 1/cv, -(du/dx)/cv: max rel err {worst:.2e}");
+        assert!(worst < 1e-9, "{worst}");
+    }
+
+    #[test]
+    fn du_dx_is_exact_slope() {
+        // u_s is linear in x, so a finite difference over a large interval is exact.
+        let gas = GasModel::diesel();
+        for t in [300.0, 1200.0, 2500.0] {
+            let xs = gas.x_stoich();
+            let fd = (gas.u_sensible(t, xs) - gas.u_sensible(t, 0.0)) / xs;
+            assert!(rel(gas.du_dx(t, 0.03), fd) < 1e-9);
+            let fdh = (gas.h_sensible(t, xs) - gas.h_sensible(t, 0.0)) / xs;
+            assert!(rel(gas.dh_dx(t), fdh) < 1e-9);
+            // and the dual derivative agrees
+            let d = gas.u_sensible(Dual64::from(t), Dual64::new(0.02, 1.0));
+            assert!(rel(d.eps, gas.du_dx(t, 0.02)) < 1e-12);
+        }
+    }
+
+    #[test]
+    fn sensible_datum() {
+        let gas = GasModel::diesel();
+        for x in [0.0, 0.03, gas.x_stoich()] {
+            assert!(gas.h_sensible(T_REF, x).abs() < 1e-9);
+            let r = gas.r_gas(x);
+            assert!((gas.u_sensible(T_REF, x) + r * T_REF).abs() < 1e-9);
+        }
+    }
+
+    #[test]
+    fn inversion_edge_cases_do_not_panic() {
+        let gas = GasModel::diesel();
+        assert!(gas.temperature_from_u(f64::NAN, 0.0, 300.0).is_nan());
+        assert!(gas.temperature_from_u(1e5, f64::INFINITY, 300.0).is_nan());
+        assert!(gas.temperature_from_u(f64::NEG_INFINITY, 0.0, 300.0).is_nan());
+        let d = gas.temperature_from_u(Dual64::new(f64::NAN, 1.0), Dual64::from(0.0), 300.0);
+        assert!(d.re.is_nan());
+        // Below u_s(150 K) and above u_s(6000 K): tangent continuation from the bound.
+        let u_lo = gas.u_sensible(T_MIN_INVERSION, 0.0);
+        let t = gas.temperature_from_u(u_lo - 1000.0, 0.0, 300.0);
+        let expect = T_MIN_INVERSION - 1000.0 / gas.cv(T_MIN_INVERSION, 0.0);
+        assert!((t - expect).abs() < 1e-9, "{t} vs {expect}");
+        let u_hi = gas.u_sensible(T_MAX_INVERSION, 0.05);
+        let t = gas.temperature_from_u(u_hi + 1000.0, 0.05, 300.0);
+        let expect = T_MAX_INVERSION + 1000.0 / gas.cv(T_MAX_INVERSION, 0.05);
+        assert!((t - expect).abs() < 1e-9, "{t} vs {expect}");
+        // Absurd but finite inputs: finite answer, no panic.
+        for (u, x) in [(1e30, 0.0), (-1e30, 0.0), (1e6, 5.0), (1e6, -3.0), (0.0, 1e3)] {
+            let t: f64 = gas.temperature_from_u(u, x, 1e300);
+            println!("u = {u:e}, x = {x}: T = {t}");
+            assert!(t.is_finite(), "{t} for u {u}, x {x}");
+        }
+        // Slightly rich (x > x_st) still inverts: the linear continuation is smooth.
+        let x = 1.1 * gas.x_stoich();
+        let u = gas.u_sensible(2000.0, x);
+        assert!((gas.temperature_from_u(u, x, 800.0) - 2000.0).abs() < 1e-9);
+    }
+}
