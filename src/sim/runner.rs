@@ -29,8 +29,12 @@ pub struct SteadyReport {
     pub rack_pct: f64,
     /// Speed [rpm].
     pub speed_rpm: f64,
-    /// Brake torque [N m].
+    /// Brake torque demanded [N m].
     pub torque_nm: f64,
+    /// Net (indicated − friction) torque reached [N m].
+    pub net_torque_nm: f64,
+    /// Whether the rack sat at a stop, so the demanded torque could not be met.
+    pub rack_limited: bool,
     /// Boost [bar].
     pub boost_bar: f64,
     /// Turbocharger speed [rpm].
@@ -96,6 +100,8 @@ struct Runner<'s> {
     transient_events: usize,
     event_log: Vec<(usize, EventKind, f64, f64)>,
     done: bool,
+    rack_limited: bool,
+    net_torque: f64,
     progress: Option<indicatif::ProgressBar>,
 }
 
@@ -118,7 +124,13 @@ impl Runner<'_> {
         let rack = y[l.gov + gov::RACK];
         self.history.push((rack, err));
         let metrics = [c.boost_bar, c.tc_speed_rpm, c.pmax_bar.iter().sum::<f64>() / e.n_cyl as f64];
-        let mut change = err.abs();
+        // At a rack stop the load cannot be met (or undercut): the point is then steady when
+        // everything else is, and the report says the torque was limited.
+        let g = &e.governor;
+        let at_stop = (rack >= g.rack_max - 1e-9 && err > 0.0) || (rack <= g.rack_min + 1e-9 && err < 0.0);
+        self.rack_limited = at_stop;
+        self.net_torque = t_net;
+        let mut change = if at_stop { 0.0 } else { err.abs() };
         if let Some(m0) = self.last_metrics {
             for (a, b) in m0.iter().zip(metrics.iter()) {
                 change = change.max(((b - a) / a.abs().max(1e-9)).abs());
@@ -149,7 +161,6 @@ impl Runner<'_> {
                 }
             }
         }
-        let g = &e.governor;
         let new_rack = (rack + 0.8 * err / slope).clamp(g.rack_min, g.rack_max);
         y[l.gov + gov::RACK] = new_rack;
         Ok(())
@@ -164,7 +175,7 @@ impl Runner<'_> {
         let report = c.map(|c| {
             let fuel: f64 = c.fuel_mg.iter().sum::<f64>() * 1e-6;
             let t_load = self.sim.load0 * e.full_load_torque(omega);
-            let power = t_load * omega;
+            let power = if self.rack_limited { self.net_torque.min(t_load) * omega } else { t_load * omega };
             let cycle_time = 4.0 * PI / omega;
             SteadyReport {
                 converged,
@@ -174,6 +185,8 @@ impl Runner<'_> {
                 rack_pct: 100.0 * rack,
                 speed_rpm: rad_s_to_rpm(omega),
                 torque_nm: t_load,
+                net_torque_nm: self.net_torque,
+                rack_limited: self.rack_limited,
                 boost_bar: c.boost_bar,
                 tc_speed_rpm: c.tc_speed_rpm,
                 pmax_bar: c.pmax_bar.iter().sum::<f64>() / e.n_cyl as f64,
@@ -388,6 +401,8 @@ pub fn run(sim: &Simulation, transient: bool) -> RunResult {
         transient_events: 0,
         event_log: Vec::new(),
         done: false,
+        rack_limited: false,
+        net_torque: 0.0,
         progress: progress_bar(sim),
     };
     let (stats, res) = integrate(e, &sim.env, &modes, t0, &y0, &sim.solver, &mut runner);
