@@ -7,6 +7,8 @@
 //! recomputed so the restart is consistent (diffsol-notes §3.3–3.4). Stop times are only used
 //! for control actions the driver asks for (steady-state rack updates), never for output.
 
+pub mod closed_cycle;
+
 use crate::engine::{Engine, Environment, Modes};
 use crate::error::SimError;
 use crate::scalar::Dual64;
