@@ -90,6 +90,9 @@ pub struct Modes {
     pub brake_ref_torque: f64,
     /// Reference speed of the brake law [rad/s].
     pub brake_ref_omega: f64,
+    /// Fault injection for testing the failure path: from this time on [s], the rate of
+    /// the named state index is NaN (None in every normal run).
+    pub fault_nan: Option<(f64, usize)>,
 }
 
 /// Wrap `target` forward by whole cycles until it lies after `after` [rad].
@@ -141,6 +144,7 @@ impl Modes {
             speed_setting0_rpm: 0.0,
             brake_ref_torque: 0.0,
             brake_ref_omega: 1.0,
+            fault_nan: None,
         }
     }
 

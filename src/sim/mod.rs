@@ -6,7 +6,7 @@ pub mod recorder;
 mod runner;
 
 pub use recorder::{CycleRecord, TraceRow};
-pub use runner::{RunResult, SteadyReport};
+pub use runner::{EventRecord, RunResult, SteadyReport};
 
 use crate::config::{ModelConfig, ScenarioConfig};
 use crate::engine::layout::{cyl, gov, vol};
@@ -59,6 +59,9 @@ pub struct Simulation {
     pub traces: bool,
     /// Show a progress bar (only on a terminal).
     pub progress: bool,
+    /// Fault injection for tests of the failure path: (transient time [s], state index)
+    /// whose rate becomes NaN from then on. None in normal runs.
+    pub fault_nan: Option<(f64, usize)>,
 }
 
 impl Simulation {
@@ -99,6 +102,7 @@ impl Simulation {
             steady: SteadyOptions::default(),
             traces: false,
             progress: false,
+            fault_nan: None,
         })
     }
 

@@ -49,6 +49,21 @@ pub struct SteadyReport {
     pub afr: f64,
 }
 
+/// One handled crank-angle event.
+#[derive(Clone, Debug)]
+pub struct EventRecord {
+    /// Cylinder (0-based).
+    pub cylinder: usize,
+    /// Kind.
+    pub kind: EventKind,
+    /// Angle it was scheduled for [rad, unwrapped].
+    pub scheduled: f64,
+    /// Angle at which the solver located it [rad].
+    pub located: f64,
+    /// Whether it happened in the transient (else in the steady search).
+    pub transient: bool,
+}
+
 /// Everything a run produced, including a failure if one happened.
 #[derive(Debug)]
 pub struct RunResult {
@@ -70,8 +85,8 @@ pub struct RunResult {
     pub transient_events: usize,
     /// Map extrapolations counted (f64 evaluations).
     pub map_extrapolation_steps: u64,
-    /// Per-event log: (cylinder, kind, scheduled angle, located angle) [rad], transient only.
-    pub event_log: Vec<(usize, EventKind, f64, f64)>,
+    /// Every event handled, steady search and transient.
+    pub event_log: Vec<EventRecord>,
     /// The failure, if the run did not finish.
     pub error: Option<SimError>,
 }
@@ -98,7 +113,7 @@ struct Runner<'s> {
     steady_report: Option<SteadyReport>,
     transient_start: Option<(f64, Vec<f64>)>,
     transient_events: usize,
-    event_log: Vec<(usize, EventKind, f64, f64)>,
+    event_log: Vec<EventRecord>,
     done: bool,
     rack_limited: bool,
     net_torque: f64,
@@ -210,6 +225,7 @@ impl Runner<'_> {
         m.transient = true;
         m.t_transient_start = self.last_t;
         m.speed_setting0_rpm = rad_s_to_rpm(omega) + rack / e.governor.gain;
+        m.fault_nan = self.sim.fault_nan.map(|(tf, i)| (self.last_t + tf, i));
         y[l.gov + gov::RATE] = 0.0;
         y[l.brake] = self.sim.load0;
         self.t_end = self.last_t + self.sim.duration;
@@ -235,6 +251,7 @@ impl Driver for Runner<'_> {
                     &y1,
                     &vec![0.0; y1.len()],
                     format!("{} left its physical range", e.layout.names[i]),
+                    Some(i),
                 ));
             }
         }
@@ -290,8 +307,14 @@ impl Driver for Runner<'_> {
             }
             if self.phase == Phase::Transient {
                 self.transient_events += 1;
-                self.event_log.push((k, kind, scheduled, th));
             }
+            self.event_log.push(EventRecord {
+                cylinder: k,
+                kind,
+                scheduled,
+                located: th,
+                transient: self.phase == Phase::Transient,
+            });
         }
         drop(modes);
         self.last_y = y.to_vec();
@@ -324,12 +347,22 @@ impl Driver for Runner<'_> {
         self.done || (self.phase == Phase::Transient && t >= self.t_end - 1e-12)
     }
 
-    fn failure(&self, t: f64, y: &[f64], dy: &[f64], cause: String) -> SimError {
+    fn failure(&self, t: f64, y: &[f64], dy: &[f64], cause: String, non_finite: Option<usize>) -> SimError {
         let e = &self.sim.engine;
         let l = &e.layout;
         let th = y.get(l.crank).copied().unwrap_or(f64::NAN);
+        // Re-evaluate the rates at the failing state: the solver's stored derivative may be
+        // from before the failure.
+        let mut fresh = vec![0.0; y.len()];
+        if y.len() == l.n {
+            e.rhs(&self.sim.env, &self.modes.borrow(), t, y, &mut fresh);
+        }
+        let dy = if fresh.iter().any(|v| !v.is_finite()) { &fresh[..] } else { dy };
         // The state most likely at fault: a non-finite value, else the largest scaled rate.
         let mut worst = (0usize, f64::NEG_INFINITY);
+        if let Some(i) = non_finite.filter(|i| *i < y.len()) {
+            worst = (i, f64::INFINITY);
+        }
         for i in 0..y.len() {
             let bad = !y[i].is_finite() || !dy.get(i).copied().unwrap_or(0.0).is_finite();
             let score = if bad {
@@ -338,7 +371,7 @@ impl Driver for Runner<'_> {
                 dy.get(i).copied().unwrap_or(0.0).abs()
                     / (l.nominal[i] * self.sim.solver.atol + y[i].abs() * self.sim.solver.rtol)
             };
-            if score > worst.1 {
+            if score > worst.1 && worst.1 < f64::INFINITY {
                 worst = (i, score);
             }
         }

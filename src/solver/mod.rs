@@ -129,7 +129,7 @@ pub trait Driver {
     /// Whether the run is over at `t`.
     fn finished(&self, t: f64) -> bool;
     /// Describe a failure at state `y`, time `t`.
-    fn failure(&self, t: f64, y: &[f64], dy: &[f64], cause: String) -> SimError;
+    fn failure(&self, t: f64, y: &[f64], dy: &[f64], cause: String, non_finite: Option<usize>) -> SimError;
 }
 
 /// Integrate from `(t0, y0)` until the driver says it is finished.
@@ -149,8 +149,16 @@ pub fn integrate(
     let atol: Vec<f64> = engine.layout.nominal.iter().map(|v| v * opts.atol).collect();
     let bufx = RefCell::new(vec![Dual64::from(0.0); n]);
     let bufy = RefCell::new(vec![Dual64::from(0.0); n]);
+    // The first state whose rate came out non-finite in any evaluation (trial states
+    // included): the name a failure report gives when the solver gives up.
+    let non_finite = std::cell::Cell::new(None::<usize>);
     let rhs = |x: &[f64], _p: &[f64], t: f64, y: &mut [f64]| {
         engine.rhs(env, &modes.borrow(), t, x, y);
+        if non_finite.get().is_none() {
+            if let Some(i) = y.iter().position(|v| !v.is_finite()) {
+                non_finite.set(Some(i));
+            }
+        }
     };
     let jac_v = |x: &[f64], _p: &[f64], t: f64, v: &[f64], y: &mut [f64]| {
         let (mut xd, mut yd) = (bufx.borrow_mut(), bufy.borrow_mut());
@@ -183,12 +191,12 @@ pub fn integrate(
                 .root(&root, 1)
                 .build();
             match built {
-                Err(e) => Err(driver.failure(t0, y0, &vec![0.0; n], format!("cannot build the problem: {e}"))),
+                Err(e) => Err(driver.failure(t0, y0, &vec![0.0; n], format!("cannot build the problem: {e}"), None)),
                 Ok(mut $p) => {
                     $p.ode_options.max_number_timesteps = usize::MAX / 2;
                     let r = match $make {
-                        Ok(mut s) => drive(&mut s, engine, env, modes, driver, &mut stats),
-                        Err(e) => Err(driver.failure(t0, y0, &vec![0.0; n], e.to_string())),
+                        Ok(mut s) => drive(&mut s, engine, env, modes, driver, &mut stats, &non_finite),
+                        Err(e) => Err(driver.failure(t0, y0, &vec![0.0; n], e.to_string(), None)),
                     };
                     let ops = $p.eqn.rhs().statistics();
                     stats.rhs_evals = ops.number_of_calls;
@@ -242,6 +250,7 @@ fn drive<'a, Eqn, S>(
     modes: &RefCell<Modes>,
     driver: &mut dyn Driver,
     stats: &mut SolverStats,
+    non_finite: &std::cell::Cell<Option<usize>>,
 ) -> Result<(), SimError>
 where
     Eqn: OdeEquations<T = f64> + 'a,
@@ -260,7 +269,13 @@ where
             if let Some(ts) = driver.next_stop(now) {
                 if ts > now {
                     if let Err(e) = solver.set_stop_time(ts) {
-                        break Err(driver.failure(now, &solver.state().y.clone_as_vec(), &dy, e.to_string()));
+                        break Err(driver.failure(
+                            now,
+                            &solver.state().y.clone_as_vec(),
+                            &dy,
+                            e.to_string(),
+                            non_finite.get(),
+                        ));
                     }
                     stop_pending = Some(ts);
                 }
@@ -270,7 +285,13 @@ where
             Ok(r) => r,
             Err(e) => {
                 let st = solver.state();
-                break Err(driver.failure(st.t, &st.y.clone_as_vec(), &st.dy.clone_as_vec(), e.to_string()));
+                break Err(driver.failure(
+                    st.t,
+                    &st.y.clone_as_vec(),
+                    &st.dy.clone_as_vec(),
+                    e.to_string(),
+                    non_finite.get(),
+                ));
             }
         };
         match reason {
@@ -302,7 +323,13 @@ where
                     }
                 }
                 if let Err(e) = solver.state_mut_back(t_root) {
-                    break Err(driver.failure(t_root, &solver.state().y.clone_as_vec(), &dy, e.to_string()));
+                    break Err(driver.failure(
+                        t_root,
+                        &solver.state().y.clone_as_vec(),
+                        &dy,
+                        e.to_string(),
+                        non_finite.get(),
+                    ));
                 }
                 let mut y = solver.state().y.clone_as_vec();
                 if let Err(e) = driver.on_event(t_root, &mut y) {

@@ -1,0 +1,138 @@
+//! Bad input gets a clear error naming the field, its value and what was expected, never a
+//! panic or a silent default. One test per kind of mistake, at the library level and
+//! through the command line.
+
+mod common;
+
+use dieselsim::config;
+use dieselsim::engine::Engine;
+use std::process::Command;
+
+fn model_text() -> String {
+    std::fs::read_to_string(common::repo_file("models/mwm_tbrhs518s.json")).expect("model file")
+}
+
+fn model_error(text: &str) -> String {
+    let err = config::model_from_str(text, "test-model").expect_err("must be rejected");
+    err.to_string()
+}
+
+/// Run the binary with a model text and the default scenario; it must fail cleanly.
+fn cli_rejects(model: &str, must_mention: &str) {
+    let dir = std::env::temp_dir().join(format!("dieselsim_bad_{}_{}", std::process::id(), must_mention.len()));
+    std::fs::create_dir_all(&dir).expect("tmp dir");
+    let mp = dir.join("m.json");
+    std::fs::write(&mp, model).expect("write");
+    let out = Command::new(env!("CARGO_BIN_EXE_dieselsim"))
+        .args(["run", "--model"])
+        .arg(&mp)
+        .args(["--scenario"])
+        .arg(common::repo_file("scenarios/load_10_75_1180rpm.json"))
+        .output()
+        .expect("binary runs");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "accepted a bad model");
+    assert!(!stderr.contains("panicked"), "panicked: {stderr}");
+    assert!(stderr.contains(must_mention), "message does not name {must_mention}: {stderr}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn misspelled_key_is_named() {
+    let text = model_text().replace("\"bore_mm\"", "\"bore_mn\"");
+    let msg = model_error(&text);
+    assert!(msg.contains("bore_mn") && msg.contains("cylinders"), "{msg}");
+    cli_rejects(&text, "bore_mn");
+}
+
+#[test]
+fn negative_bore_is_named_with_value_and_range() {
+    let text = model_text().replace("\"bore_mm\": 140.0", "\"bore_mm\": -140.0");
+    let msg = model_error(&text);
+    assert!(msg.contains("cylinders.bore_mm") && msg.contains("-140") && msg.contains("between"), "{msg}");
+    cli_rejects(&text, "cylinders.bore_mm");
+}
+
+#[test]
+fn ivc_before_ivo_is_named() {
+    let text = model_text().replace("\"ivc_deg_abdc\": 60.0", "\"ivc_deg_abdc\": -400.0");
+    let msg = model_error(&text);
+    assert!(msg.contains("valves.intake.ivc_deg_abdc") && msg.contains("IVC must come after IVO"), "{msg}");
+    cli_rejects(&text, "ivc_deg_abdc");
+}
+
+#[test]
+fn all_problems_are_reported_at_once() {
+    let text = model_text()
+        .replace("\"bore_mm\": 140.0", "\"bore_mm\": -140.0")
+        .replace("\"compression_ratio\": 17.7", "\"compression_ratio\": 1.0")
+        .replace("\"cd\": 0.55", "\"cd\": 7.0");
+    let err = config::model_from_str(&text, "m").expect_err("rejected");
+    let paths: Vec<&str> = err.issues.iter().map(|i| i.path.as_str()).collect();
+    for p in ["cylinders.bore_mm", "cylinders.compression_ratio", "valves.intake.cd"] {
+        assert!(paths.contains(&p), "{p} not reported in {paths:?}");
+    }
+}
+
+#[test]
+fn non_monotone_pump_map_is_named() {
+    let text = model_text().replace("\"rack_pct\": [0.0, 20.0, 40.0", "\"rack_pct\": [0.0, 40.0, 20.0");
+    let msg = model_error(&text);
+    assert!(msg.contains("pump.rack_pct[2]") && msg.contains("strictly increasing"), "{msg}");
+}
+
+#[test]
+fn non_monotone_compressor_map_is_named() {
+    let dir = std::env::temp_dir().join(format!("dieselsim_map_{}", std::process::id()));
+    std::fs::create_dir_all(dir.join("maps")).expect("dir");
+    let map = std::fs::read_to_string(common::repo_file("models/maps/kkk_m4b_compressor.json")).expect("map");
+    let mut v: serde_json::Value = serde_json::from_str(&map).expect("json");
+    // Make one pressure ratio rise along its speed line.
+    let pts = &mut v["speed_lines"][2]["points"];
+    let pr0 = pts[0]["pr"].as_f64().expect("pr");
+    pts[1]["pr"] = serde_json::json!(pr0 + 0.1);
+    std::fs::write(dir.join("maps/kkk_m4b_compressor.json"), v.to_string()).expect("write");
+    std::fs::copy(common::repo_file("models/maps/kkk_m4b_turbine.json"), dir.join("maps/kkk_m4b_turbine.json"))
+        .expect("copy");
+    let m = config::model_from_str(&model_text(), "m").expect("model ok");
+    let err = Engine::build(&m, Some(&dir)).expect_err("bad map rejected");
+    let msg = err.to_string();
+    assert!(msg.contains("speed_lines[2].points[1].pr") && msg.contains("turbocharger.compressor_map"), "{msg}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn missing_file_is_a_clean_error() {
+    let err = config::load_model(std::path::Path::new("/nonexistent/model.json")).expect_err("missing");
+    assert!(err.to_string().contains("cannot read the file"), "{err}");
+    let out = Command::new(env!("CARGO_BIN_EXE_dieselsim"))
+        .args(["run", "--model", "/nonexistent/model.json"])
+        .output()
+        .expect("binary runs");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success() && !stderr.contains("panicked") && stderr.contains("/nonexistent/model.json"),
+        "{stderr}"
+    );
+}
+
+#[test]
+fn nan_is_rejected_with_its_path() {
+    let text = model_text().replace("\"stroke_mm\": 180.0", "\"stroke_mm\": NaN");
+    let msg = model_error(&text);
+    assert!(msg.contains("cylinders.stroke_mm"), "{msg}");
+    cli_rejects(&text, "stroke_mm");
+}
+
+#[test]
+fn unknown_oil_grade_and_bad_scenario_fields_are_named() {
+    let s = std::fs::read_to_string(common::repo_file("scenarios/load_10_75_1180rpm.json")).expect("scenario");
+    let bad = s.replace("\"duration_s\": 20.0", "\"duration_s\": -5.0");
+    let err = config::scenario_from_str(&bad, "s").expect_err("negative duration");
+    assert!(err.to_string().contains("duration_s"), "{err}");
+    let bad = s.replace("\"SAE 30\"", "\"SAE 99\"");
+    let sc = config::scenario_from_str(&bad, "s").expect("syntactically fine");
+    let m = config::model_from_str(&model_text(), "m").expect("model ok");
+    let err = dieselsim::sim::Simulation::new(&m, &sc, Some(&common::repo_file("models"))).expect_err("bad grade");
+    assert!(err.to_string().contains("oil.grade") && err.to_string().contains("SAE 99"), "{err}");
+}
