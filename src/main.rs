@@ -17,8 +17,9 @@ use std::process::ExitCode;
 #[derive(Parser)]
 #[command(name = "dieselsim", version, about, long_about = None)]
 struct Cli {
+    /// What to do; with none, `run` with the embedded defaults.
     #[command(subcommand)]
-    command: Command,
+    command: Option<Command>,
 }
 
 #[derive(clap::Args, Clone)]
@@ -122,7 +123,14 @@ fn main() -> ExitCode {
 }
 
 fn run(cli: Cli) -> Result<ExitCode, String> {
-    match cli.command {
+    let command = cli.command.unwrap_or(Command::Run {
+        model: None,
+        scenario: None,
+        solver: SolverArgs { solver: "bdf".into(), rtol: 1e-6, atol: 1e-6 },
+        out: None,
+        traces: false,
+    });
+    match command {
         Command::Run { model, scenario, solver, out, traces } => {
             let (m, s, dir) = load_inputs(&model, &scenario).map_err(|e| e.to_string())?;
             let mut sim = Simulation::new(&m, &s, dir.as_deref()).map_err(|e| e.to_string())?;

@@ -40,7 +40,7 @@ impl Checker {
             self.push(path, format!("has {} entries: expected at least {min_len}", v.len()));
         }
         for (i, w) in v.windows(2).enumerate() {
-            if !(w[1] > w[0]) {
+            if w[1].partial_cmp(&w[0]) != Some(std::cmp::Ordering::Greater) {
                 self.push(
                     &format!("{path}[{}]", i + 1),
                     format!("{} is not above the previous entry {}: the axis must be strictly increasing", w[1], w[0]),

@@ -107,7 +107,7 @@ pub struct BrakeParams {
 #[derive(Clone, Debug)]
 pub enum Friction {
     /// Instantaneous six-term Rezeka–Henein, constants set from the mean fmep.
-    RezekaHenein(RezekaHenein),
+    RezekaHenein(Box<RezekaHenein>),
     /// Mean fmep as a constant torque within the cycle: fmep(N) = fmep_ref + k (N − N_ref).
     MeanFmep {
         /// fmep at the reference speed [Pa].
@@ -410,9 +410,9 @@ impl Engine {
                 omega_ref: rpm_to_rad_s(fr.reference_speed_rpm),
             }
         } else {
-            Friction::RezekaHenein(crate::engine::components::calibrated_rezeka_henein(
+            Friction::RezekaHenein(Box::new(crate::engine::components::calibrated_rezeka_henein(
                 &geom, n, fr, &angles, vd_total,
-            )?)
+            )?))
         };
         let g = &m.governor;
         let b = &m.brake;

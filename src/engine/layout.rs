@@ -149,7 +149,7 @@ impl Layout {
         let gov = push("governor.rack".into(), "1", 0.5);
         push("governor.rack_rate".into(), "1/s", 1.0);
         let brake = push("brake.load".into(), "1", 0.5);
-        let mut plenum = |name: &str, push: &mut dyn FnMut(String, &'static str, f64) -> usize| {
+        let plenum = |name: &str, push: &mut dyn FnMut(String, &'static str, f64) -> usize| {
             let o = push(format!("{name}.m"), "kg", nominal_plenum_mass);
             push(format!("{name}.mb"), "kg", nominal_plenum_mass * 0.03);
             push(format!("{name}.U"), "J", nominal_plenum_mass * 3e5);

@@ -294,10 +294,10 @@ impl Engine {
         dy[a + acc::Q_EXW] = q_exw[0] + q_exw[1];
         dy[a + acc::W_BRAKE] = torque_brake * omega;
         dy[a + acc::W_FRIC] = torque_fric * omega;
-        if let Some((t_fault, i)) = modes.fault_nan {
-            if t >= t_fault {
-                dy[i] = S::from(f64::NAN);
-            }
+        if let Some((t_fault, i)) = modes.fault_nan
+            && t >= t_fault
+        {
+            dy[i] = S::from(f64::NAN);
         }
     }
 

@@ -78,7 +78,7 @@ mod tests {
         assert!((g.swept_volume() - 2.770885e-3).abs() < 1e-8);
         assert!((g.volume(0.0_f64) - 1.6592e-4).abs() < 1e-8);
         assert!((g.volume(PI / 2.0_f64) - 1.7325e-3).abs() < 1e-7);
-        assert!((g.volume(PI as f64) - 2.9368e-3).abs() < 1e-7);
+        assert!((g.volume(PI) - 2.9368e-3).abs() < 1e-7);
         assert!((g.dv_dtheta(PI / 2.0_f64) - 1.3854e-3).abs() < 1e-7);
     }
 

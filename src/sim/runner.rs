@@ -255,18 +255,18 @@ impl Driver for Runner<'_> {
                 ));
             }
         }
-        if self.rec.cycles.len() > n_before {
-            if let (Some(pb), Some(c)) = (&self.progress, self.rec.cycles.last()) {
-                if self.phase == Phase::Transient {
-                    pb.set_position(c.cycle as u64 + 1);
-                    pb.set_message(format!("t = {:.2} s, {:.1} rpm", c.t_s, c.speed_rpm));
-                } else {
-                    pb.set_message(format!(
-                        "steady search: cycle {}, {:.1} rpm",
-                        self.steady_cycles.len() + 1,
-                        c.speed_rpm
-                    ));
-                }
+        if self.rec.cycles.len() > n_before
+            && let (Some(pb), Some(c)) = (&self.progress, self.rec.cycles.last())
+        {
+            if self.phase == Phase::Transient {
+                pb.set_position(c.cycle as u64 + 1);
+                pb.set_message(format!("t = {:.2} s, {:.1} rpm", c.t_s, c.speed_rpm));
+            } else {
+                pb.set_message(format!(
+                    "steady search: cycle {}, {:.1} rpm",
+                    self.steady_cycles.len() + 1,
+                    c.speed_rpm
+                ));
             }
         }
         self.last_y = y1;
@@ -363,6 +363,7 @@ impl Driver for Runner<'_> {
         if let Some(i) = non_finite.filter(|i| *i < y.len()) {
             worst = (i, f64::INFINITY);
         }
+        #[allow(clippy::needless_range_loop)] // i indexes y, dy and the layout together
         for i in 0..y.len() {
             let bad = !y[i].is_finite() || !dy.get(i).copied().unwrap_or(0.0).is_finite();
             let score = if bad {

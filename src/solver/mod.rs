@@ -154,10 +154,10 @@ pub fn integrate(
     let non_finite = std::cell::Cell::new(None::<usize>);
     let rhs = |x: &[f64], _p: &[f64], t: f64, y: &mut [f64]| {
         engine.rhs(env, &modes.borrow(), t, x, y);
-        if non_finite.get().is_none() {
-            if let Some(i) = y.iter().position(|v| !v.is_finite()) {
-                non_finite.set(Some(i));
-            }
+        if non_finite.get().is_none()
+            && let Some(i) = y.iter().position(|v| !v.is_finite())
+        {
+            non_finite.set(Some(i));
         }
     };
     let jac_v = |x: &[f64], _p: &[f64], t: f64, v: &[f64], y: &mut [f64]| {
@@ -265,21 +265,14 @@ where
         if driver.finished(now) {
             break Ok(());
         }
-        if stop_pending.is_none() {
-            if let Some(ts) = driver.next_stop(now) {
-                if ts > now {
-                    if let Err(e) = solver.set_stop_time(ts) {
-                        break Err(driver.failure(
-                            now,
-                            &solver.state().y.clone_as_vec(),
-                            &dy,
-                            e.to_string(),
-                            non_finite.get(),
-                        ));
-                    }
-                    stop_pending = Some(ts);
-                }
+        if stop_pending.is_none()
+            && let Some(ts) = driver.next_stop(now)
+            && ts > now
+        {
+            if let Err(e) = solver.set_stop_time(ts) {
+                break Err(driver.failure(now, &solver.state().y.clone_as_vec(), &dy, e.to_string(), non_finite.get()));
             }
+            stop_pending = Some(ts);
         }
         let reason = match solver.step() {
             Ok(r) => r,
