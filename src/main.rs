@@ -15,7 +15,12 @@ use std::process::ExitCode;
 /// 518S (6-cylinder IDI, turbocharged, aftercooled) taking a 10 → 75 % load increase at
 /// 1180 rpm for 20 s, and prints a summary.
 #[derive(Parser)]
-#[command(name = "dieselsim", version, about, long_about = None)]
+#[command(
+    name = "dieselsim",
+    version,
+    about,
+    after_help = "Examples:\n  dieselsim                                   run the embedded default (MWM, 10 -> 75 % load at 1180 rpm, 20 s)\n  dieselsim run --model models/mwm_tbrhs518s.json --scenario scenarios/load_10_75_1180rpm.json --out out --traces\n  dieselsim steady --speed-rpm 1250 --load-pct 100\n\nSee README.md for the model and scenario formats and the outputs."
+)]
 struct Cli {
     /// What to do; with none, `run` with the embedded defaults.
     #[command(subcommand)]
