@@ -245,7 +245,7 @@ pub struct IgnitionDelayCfg {
 #[derive(Deserialize, Serialize, Clone, Debug)]
 #[serde(deny_unknown_fields)]
 pub struct HeatTransferCfg {
-    /// `annand` or `woschni`.
+    /// `annand` (Woschni exists as a submodel but is not wired into the engine yet).
     pub model: String,
     /// Annand a (convection).
     pub annand_a: f64,

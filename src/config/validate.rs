@@ -243,7 +243,9 @@ pub fn validate_model(m: &ModelConfig) -> Vec<Issue> {
     c.range("combustion.ignition_delay.multiplier", cb.ignition_delay.multiplier, 0.0, 100.0, "a multiplier");
     // Heat transfer and walls.
     let ht = &m.heat_transfer;
-    c.one_of("heat_transfer.model", &ht.model, &["annand", "woschni"]);
+    // Woschni is available as a submodel (physics::heat_transfer) but not yet wired into the
+    // engine: refuse it rather than silently using Annand.
+    c.one_of("heat_transfer.model", &ht.model, &["annand"]);
     c.range("heat_transfer.annand_a", ht.annand_a, 0.0, 5.0, "Annand's a");
     c.range("heat_transfer.annand_b", ht.annand_b, 0.0, 1.5, "Annand's b");
     c.range_incl(

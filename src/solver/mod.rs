@@ -290,30 +290,14 @@ where
         match reason {
             OdeSolverStopReason::InternalTimestep => {
                 let t1 = solver.state().t;
-                let mut interp = |t: f64| match solver.interpolate(t) {
-                    Ok(v) => v.clone_as_vec(),
-                    Err(e) => {
-                        eprintln!("interp fail at {t} (state t {}): {e}", solver.state().t);
-                        vec![]
-                    }
-                };
-                if let Err(e) = driver.observe(t_prev, t1, &mut interp) {
+                if let Err(e) = observe_step(solver, driver, t_prev, t1, non_finite) {
                     break Err(e);
                 }
                 t_prev = t1;
             }
             OdeSolverStopReason::RootFound(t_root, _) => {
-                {
-                    let mut interp = |t: f64| match solver.interpolate(t) {
-                        Ok(v) => v.clone_as_vec(),
-                        Err(e) => {
-                            eprintln!("interp fail at {t} (state t {}): {e}", solver.state().t);
-                            vec![]
-                        }
-                    };
-                    if let Err(e) = driver.observe(t_prev, t_root, &mut interp) {
-                        break Err(e);
-                    }
+                if let Err(e) = observe_step(solver, driver, t_prev, t_root, non_finite) {
+                    break Err(e);
                 }
                 if let Err(e) = solver.state_mut_back(t_root) {
                     break Err(driver.failure(
@@ -335,17 +319,8 @@ where
             }
             OdeSolverStopReason::TstopReached => {
                 let t1 = solver.state().t;
-                {
-                    let mut interp = |t: f64| match solver.interpolate(t) {
-                        Ok(v) => v.clone_as_vec(),
-                        Err(e) => {
-                            eprintln!("interp fail at {t} (state t {}): {e}", solver.state().t);
-                            vec![]
-                        }
-                    };
-                    if let Err(e) = driver.observe(t_prev, t1, &mut interp) {
-                        break Err(e);
-                    }
+                if let Err(e) = observe_step(solver, driver, t_prev, t1, non_finite) {
+                    break Err(e);
                 }
                 stop_pending = None;
                 let mut y = solver.state().y.clone_as_vec();
@@ -365,6 +340,37 @@ where
     stats.nonlinear_iterations = s.number_of_nonlinear_solver_iterations;
     stats.nonlinear_failures = s.number_of_nonlinear_solver_fails;
     result
+}
+
+/// Let the driver observe the accepted step (t0, t1] through the solver's interpolant.
+/// An interpolation failure ends the run with a report rather than a silent gap.
+fn observe_step<'a, Eqn, S>(
+    solver: &S,
+    driver: &mut dyn Driver,
+    t0: f64,
+    t1: f64,
+    non_finite: &std::cell::Cell<Option<usize>>,
+) -> Result<(), SimError>
+where
+    Eqn: OdeEquations<T = f64> + 'a,
+    S: OdeSolverMethod<'a, Eqn>,
+{
+    let failed = std::cell::RefCell::new(None::<String>);
+    let mut interp = |t: f64| match solver.interpolate(t) {
+        Ok(v) => v.clone_as_vec(),
+        Err(e) => {
+            failed.borrow_mut().get_or_insert_with(|| format!("interpolation at t = {t} s failed: {e}"));
+            solver.state().y.clone_as_vec()
+        }
+    };
+    driver.observe(t0, t1, &mut interp)?;
+    match failed.into_inner() {
+        None => Ok(()),
+        Some(msg) => {
+            let st = solver.state();
+            Err(driver.failure(st.t, &st.y.clone_as_vec(), &st.dy.clone_as_vec(), msg, non_finite.get()))
+        }
+    }
 }
 
 /// Overwrite the solver's state (forces diffsol to restart consistently: BDF at order 1,
