@@ -54,6 +54,71 @@ pub struct ModelConfig {
     pub brake: BrakeCfg,
     /// Smoke correlation.
     pub smoke: SmokeCfg,
+    /// Optional mechanisms of the 1998 paper and its successors; each is on when present.
+    #[serde(default)]
+    pub mechanisms: MechanismsCfg,
+}
+
+/// Switchable mechanisms (the measured-data issue adds and removes them). A mechanism is on
+/// when its block is present.
+#[derive(Deserialize, Serialize, Clone, Debug, Default)]
+#[serde(deny_unknown_fields)]
+pub struct MechanismsCfg {
+    /// Transient friction correction T_fr,tr = T_fr (1 + c |ᾱ|/α_max), ᾱ the crankshaft
+    /// acceleration filtered over about a cycle (1998 paper, eq. 2).
+    #[serde(default)]
+    pub transient_friction: Option<TransientFrictionCfg>,
+    /// Friction follows the oil's viscosity (Vogel, by SAE grade and temperature); without it
+    /// the friction constants see the reference oil (SAE 30 at 90 °C) whatever the scenario.
+    #[serde(default)]
+    pub oil_viscosity_friction: Option<OilViscosityFrictionCfg>,
+    /// Transient compressor correction PR_tr = PR_st (1 − c ā_tc/a_max) (1998 paper, eq. 4).
+    #[serde(default)]
+    pub transient_compressor: Option<TransientCompressorCfg>,
+    /// Aftercooler thermal inertia: the outlet temperature lags its steady value with a time
+    /// constant (1998 paper, eq. 3).
+    #[serde(default)]
+    pub aftercooler_inertia: Option<AftercoolerInertiaCfg>,
+}
+
+/// Transient friction constants.
+#[derive(Deserialize, Serialize, Clone, Debug)]
+#[serde(deny_unknown_fields)]
+pub struct TransientFrictionCfg {
+    /// c (paper: 0.4).
+    pub c: f64,
+    /// Normalising acceleration α_max [rad/s²].
+    pub alpha_max_rad_s2: f64,
+    /// Time constant of the acceleration filter [s].
+    pub filter_time_s: f64,
+}
+
+/// Oil-viscosity friction.
+#[derive(Deserialize, Serialize, Clone, Debug)]
+#[serde(deny_unknown_fields)]
+pub struct OilViscosityFrictionCfg {
+    /// Ring friction law: `rezeka_henein` (hydrodynamic + mixed terms) or `stribeck`.
+    pub ring_model: String,
+}
+
+/// Transient compressor constants.
+#[derive(Deserialize, Serialize, Clone, Debug)]
+#[serde(deny_unknown_fields)]
+pub struct TransientCompressorCfg {
+    /// c (paper: 1.0).
+    pub c: f64,
+    /// Normalising turbocharger acceleration [rad/s²].
+    pub accel_max_rad_s2: f64,
+    /// Time constant of the acceleration filter [s].
+    pub filter_time_s: f64,
+}
+
+/// Aftercooler thermal inertia.
+#[derive(Deserialize, Serialize, Clone, Debug)]
+#[serde(deny_unknown_fields)]
+pub struct AftercoolerInertiaCfg {
+    /// Time constant of the outlet temperature [s].
+    pub time_constant_s: f64,
 }
 
 /// Cylinder geometry and firing.
@@ -245,7 +310,7 @@ pub struct IgnitionDelayCfg {
 #[derive(Deserialize, Serialize, Clone, Debug)]
 #[serde(deny_unknown_fields)]
 pub struct HeatTransferCfg {
-    /// `annand` (Woschni exists as a submodel but is not wired into the engine yet).
+    /// `annand` or `woschni`.
     pub model: String,
     /// Annand a (convection).
     pub annand_a: f64,

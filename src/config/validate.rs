@@ -243,9 +243,7 @@ pub fn validate_model(m: &ModelConfig) -> Vec<Issue> {
     c.range("combustion.ignition_delay.multiplier", cb.ignition_delay.multiplier, 0.0, 100.0, "a multiplier");
     // Heat transfer and walls.
     let ht = &m.heat_transfer;
-    // Woschni is available as a submodel (physics::heat_transfer) but not yet wired into the
-    // engine: refuse it rather than silently using Annand.
-    c.one_of("heat_transfer.model", &ht.model, &["annand"]);
+    c.one_of("heat_transfer.model", &ht.model, &["annand", "woschni"]);
     c.range("heat_transfer.annand_a", ht.annand_a, 0.0, 5.0, "Annand's a");
     c.range("heat_transfer.annand_b", ht.annand_b, 0.0, 1.5, "Annand's b");
     c.range_incl(
@@ -355,6 +353,41 @@ pub fn validate_model(m: &ModelConfig) -> Vec<Issue> {
     }
     for (i, t) in b.full_load_torque_nm.iter().enumerate() {
         c.range(&format!("brake.full_load_torque_nm[{i}]"), *t, 0.0, 1e7, "a torque in N m");
+    }
+    let mech = &m.mechanisms;
+    if let Some(t) = &mech.transient_friction {
+        c.range_incl("mechanisms.transient_friction.c", t.c, 0.0, 10.0, "a correction constant");
+        c.range(
+            "mechanisms.transient_friction.alpha_max_rad_s2",
+            t.alpha_max_rad_s2,
+            0.0,
+            1e6,
+            "an acceleration in rad/s²",
+        );
+        c.range("mechanisms.transient_friction.filter_time_s", t.filter_time_s, 1e-4, 100.0, "a time constant in s");
+    }
+    if let Some(o) = &mech.oil_viscosity_friction {
+        c.one_of("mechanisms.oil_viscosity_friction.ring_model", &o.ring_model, &["rezeka_henein", "stribeck"]);
+    }
+    if let Some(t) = &mech.transient_compressor {
+        c.range_incl("mechanisms.transient_compressor.c", t.c, 0.0, 10.0, "a correction constant");
+        c.range(
+            "mechanisms.transient_compressor.accel_max_rad_s2",
+            t.accel_max_rad_s2,
+            0.0,
+            1e8,
+            "an acceleration in rad/s²",
+        );
+        c.range("mechanisms.transient_compressor.filter_time_s", t.filter_time_s, 1e-4, 100.0, "a time constant in s");
+    }
+    if let Some(a) = &mech.aftercooler_inertia {
+        c.range(
+            "mechanisms.aftercooler_inertia.time_constant_s",
+            a.time_constant_s,
+            1e-4,
+            1000.0,
+            "a time constant in s",
+        );
     }
     c.range_incl("smoke.s1", m.smoke.s1, 0.0, 1e4, "a smoke constant");
     c.range_incl("smoke.s2", m.smoke.s2, 0.0, 10.0, "a smoke constant");

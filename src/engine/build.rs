@@ -5,8 +5,8 @@ use super::Schedule;
 use super::layout::Layout;
 use crate::config::model::{ModelConfig, WallCfg};
 use crate::error::{ConfigError, Issue};
-use crate::physics::friction::RezekaHenein;
-use crate::physics::heat_transfer::{Annand, WallParams};
+use crate::physics::friction::{RezekaHenein, RingFrictionModel, StribeckRing, TransientFriction};
+use crate::physics::heat_transfer::{Annand, WallParams, Woschni};
 use crate::physics::kinematics::CrankGeometry;
 use crate::physics::valves::ValveGeometry;
 use crate::thermo::GasModel;
@@ -119,6 +119,28 @@ pub enum Friction {
     },
 }
 
+/// Heat-transfer correlation.
+#[derive(Clone, Debug)]
+pub enum HeatModel {
+    /// Annand convection + radiation (constants in `Engine::annand`).
+    Annand,
+    /// Woschni, with the motored pressure from each cycle's IVC state.
+    Woschni(Woschni),
+}
+
+/// The switchable mechanisms, in SI.
+#[derive(Clone, Debug, Default)]
+pub struct Mechanisms {
+    /// Transient friction: factor and the acceleration filter time [s].
+    pub transient_friction: Option<(TransientFriction, f64)>,
+    /// Friction sees the scenario's oil viscosity (else the reference oil's).
+    pub oil_viscosity_friction: bool,
+    /// Transient compressor: (c, a_max [rad/s²], filter time [s]).
+    pub transient_compressor: Option<(f64, f64, f64)>,
+    /// Aftercooler outlet-temperature time constant [s].
+    pub aftercooler_tau: Option<f64>,
+}
+
 /// Combustion law.
 #[derive(Clone, Debug, PartialEq)]
 pub enum CombustionModel {
@@ -201,8 +223,12 @@ pub struct Engine {
     pub cetane: f64,
     /// Ignition-delay multiplier.
     pub ign_multiplier: f64,
+    /// Heat-transfer correlation.
+    pub heat_model: HeatModel,
     /// Heat transfer: Annand constants.
     pub annand: Annand,
+    /// Switchable mechanisms.
+    pub mech: Mechanisms,
     /// Heat-transfer multiplier.
     pub ht_multiplier: f64,
     /// Walls: head, piston, liner, prechamber.
@@ -410,14 +436,36 @@ impl Engine {
                 omega_ref: rpm_to_rad_s(fr.reference_speed_rpm),
             }
         } else {
+            let stribeck = m.mechanisms.oil_viscosity_friction.as_ref().is_some_and(|o| o.ring_model == "stribeck");
+            let ring = if stribeck {
+                RingFrictionModel::Stribeck(StribeckRing::default())
+            } else {
+                RingFrictionModel::RezekaHenein
+            };
             Friction::RezekaHenein(Box::new(crate::engine::components::calibrated_rezeka_henein(
-                &geom, n, fr, &angles, vd_total,
+                &geom, n, fr, &angles, vd_total, ring,
             )?))
         };
         let g = &m.governor;
         let b = &m.brake;
         let nominal_mass = 1.2 * geom.swept_volume() * 2.0;
-        let layout = Layout::new(n, idi, nominal_mass, nominal_mass * 5.0);
+        let mc = &m.mechanisms;
+        let mech = Mechanisms {
+            transient_friction: mc.transient_friction.as_ref().map(|t| {
+                (
+                    TransientFriction { c: t.c, alpha_max_rad_s2: t.alpha_max_rad_s2, ..TransientFriction::default() },
+                    t.filter_time_s,
+                )
+            }),
+            oil_viscosity_friction: mc.oil_viscosity_friction.is_some(),
+            transient_compressor: mc.transient_compressor.as_ref().map(|t| (t.c, t.accel_max_rad_s2, t.filter_time_s)),
+            aftercooler_tau: mc.aftercooler_inertia.as_ref().map(|a| a.time_constant_s),
+        };
+        let extra =
+            [mech.aftercooler_tau.is_some(), mech.transient_friction.is_some(), mech.transient_compressor.is_some()];
+        let layout = Layout::new(n, idi, nominal_mass, nominal_mass * 5.0, extra);
+        let heat_model =
+            if m.heat_transfer.model == "woschni" { HeatModel::Woschni(Woschni::default()) } else { HeatModel::Annand };
         Ok(Self {
             name: m.name.clone(),
             n_cyl: n,
@@ -454,7 +502,9 @@ impl Engine {
             ign_correlation: m.combustion.ignition_delay.correlation.clone(),
             cetane: m.combustion.ignition_delay.cetane_number,
             ign_multiplier: m.combustion.ignition_delay.multiplier,
+            heat_model,
             annand,
+            mech,
             ht_multiplier: m.heat_transfer.multiplier,
             walls,
             v_im: m.intake_manifold.volume_l * 1e-3,

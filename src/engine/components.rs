@@ -3,19 +3,31 @@
 //! parameters and returns flows or torques; none owns a state.
 
 use super::Environment;
-use super::build::{Engine, Friction, Wall};
+use super::build::{Engine, Friction, HeatModel, Wall};
+use super::combustion::CombustionRates;
+use super::events::CylModes;
 use super::events::Modes;
 use super::rhs::Gas;
 use crate::config::model::FrictionCfg;
 use crate::error::{ConfigError, Issue};
 use crate::physics::friction::{FmepReference, RezekaHenein};
-use crate::physics::heat_transfer::wall_node_rates;
+use crate::physics::heat_transfer::{WoschniPhase, WoschniReference, wall_node_rates};
 use crate::physics::kinematics::CrankGeometry;
 use crate::physics::{smooth_sign, soft_clamp};
 use crate::scalar::{Scalar, c, reg_root};
 use crate::units::{bar, rpm_to_rad_s};
 
 use std::f64::consts::PI;
+
+/// Heat-transfer coefficients of one cylinder.
+pub struct CylinderHeat<S> {
+    /// Main chamber [W/m²/K].
+    pub h_main: S,
+    /// Prechamber [W/m²/K] (0 for DI).
+    pub h_pre: S,
+    /// Radiation weight 0–1 (Annand only).
+    pub radiation: S,
+}
 
 /// Compressor operating point.
 pub struct CompressorFlow<S> {
@@ -47,8 +59,9 @@ pub fn calibrated_rezeka_henein(
     fr: &FrictionCfg,
     angles: &super::build::EventAngles,
     vd_total: f64,
+    ring_model: crate::physics::friction::RingFrictionModel,
 ) -> Result<RezekaHenein, ConfigError> {
-    let mut rh = RezekaHenein { bore_m: geom.bore, ..RezekaHenein::default() };
+    let mut rh = RezekaHenein { bore_m: geom.bore, ring_model, ..RezekaHenein::default() };
     let deg = |a: f64| a.to_degrees();
     rh.valve_train.ivo_deg = deg(angles.ivo);
     rh.valve_train.ivc_deg = deg(angles.ivc);
@@ -161,11 +174,52 @@ impl Engine {
         (tp.mdot, tp.power)
     }
 
-    /// Annand convective coefficient [W/m²/K] for gas `g`, velocity scale [m/s] and
-    /// length scale [m], times the calibration multiplier.
-    pub fn heat_transfer_coefficient<S: Scalar>(&self, g: &Gas<S>, velocity: S, length: f64) -> S {
-        let phi = g.x / (g.x * 0.0 + self.gas.x_stoich());
-        self.annand.h(g.p, g.t, g.r, g.cp, phi, velocity, length) * self.ht_multiplier
+    /// Heat-transfer coefficients of the main chamber and the prechamber [W/m²/K] and the
+    /// radiation weight, by the selected correlation, times the calibration multiplier.
+    /// Annand: velocity S̄p (prechamber: max(S̄p, |u_throat|)), radiation after ignition.
+    /// Woschni: gas-exchange constants while a valve is open, compression constants before
+    /// ignition, combustion constants after; motored pressure from this cycle's IVC state;
+    /// radiation is inside Woschni's correlation.
+    #[allow(clippy::too_many_arguments)]
+    pub fn cylinder_heat_transfer<S: Scalar>(
+        &self,
+        m: &CylModes,
+        mc: &Gas<S>,
+        pc: Option<&Gas<S>>,
+        v_mc: S,
+        mean_piston_speed: S,
+        u_throat: S,
+        comb: &CombustionRates<S>,
+    ) -> CylinderHeat<S> {
+        let k = self.ht_multiplier;
+        let phi = |g: &Gas<S>| g.x / self.gas.x_stoich();
+        match &self.heat_model {
+            HeatModel::Annand => {
+                let a = &self.annand;
+                let h_main = a.h(mc.p, mc.t, mc.r, mc.cp, phi(mc), mean_piston_speed, self.geom.bore) * k;
+                let h_pre = pc.map_or(S::zero(), |g| {
+                    a.h_prechamber(g.p, g.t, g.r, g.cp, phi(g), mean_piston_speed, u_throat, self.pc_diameter) * k
+                });
+                CylinderHeat { h_main, h_pre, radiation: comb.radiation_gate }
+            }
+            HeatModel::Woschni(w) => {
+                let phase = if m.iv_open_at.is_some() || m.ev_open_at.is_some() {
+                    WoschniPhase::GasExchange
+                } else if comb.radiation_gate.re() > 0.5 {
+                    WoschniPhase::CombustionExpansion
+                } else {
+                    WoschniPhase::Compression
+                };
+                let [p_r, t_r, v_r] = m.ivc_ref.unwrap_or([mc.p.re(), mc.t.re(), v_mc.re()]);
+                let r = WoschniReference { v_d_m3: self.geom.swept_volume(), p_r_pa: p_r, t_r_k: t_r, v_r_m3: v_r };
+                let p_mot = w.motored_pressure(p_r, v_r, v_mc);
+                let h_main = w.h(phase, self.geom.bore, mc.p, mc.t, mean_piston_speed, p_mot, &r) * k;
+                let h_pre = pc.map_or(S::zero(), |g| {
+                    w.h_prechamber(phase, self.pc_diameter, g.p, g.t, mean_piston_speed, p_mot, u_throat, &r) * k
+                });
+                CylinderHeat { h_main, h_pre, radiation: S::zero() }
+            }
+        }
     }
 
     /// Gas-to-wall heat flow [W]: Annand convection plus radiation while `radiating` (0–1).
@@ -173,10 +227,16 @@ impl Engine {
         self.annand.heat_flow(h, area, t_gas, t_wall, radiating) * 1.0
     }
 
+    /// Oil viscosity the friction sees [Pa s]: the scenario's oil with the
+    /// `oil_viscosity_friction` mechanism, else the reference oil of the friction constants.
+    pub fn friction_viscosity(&self, env: &Environment) -> f64 {
+        if self.mech.oil_viscosity_friction { env.mu_oil } else { env.mu_oil_ref }
+    }
+
     /// Friction torque of one cylinder [N m] at its crank angle φ from firing TDC.
     pub fn cylinder_friction<S: Scalar>(&self, phi: S, omega: S, p_cyl: S, dxdth: S, env: &Environment) -> S {
         match &self.friction {
-            Friction::RezekaHenein(rh) => rh.cylinder_torque(phi, omega, p_cyl, dxdth, env.mu_oil),
+            Friction::RezekaHenein(rh) => rh.cylinder_torque(phi, omega, p_cyl, dxdth, self.friction_viscosity(env)),
             Friction::MeanFmep { .. } => S::zero(),
         }
     }
@@ -184,7 +244,7 @@ impl Engine {
     /// Engine-level friction torque [N m] (auxiliaries and bearings, or the whole mean fmep).
     pub fn engine_friction<S: Scalar>(&self, omega: S, env: &Environment) -> S {
         match &self.friction {
-            Friction::RezekaHenein(rh) => rh.engine_torque(omega, env.mu_oil),
+            Friction::RezekaHenein(rh) => rh.engine_torque(omega, self.friction_viscosity(env)),
             Friction::MeanFmep { fmep_ref, slope, omega_ref } => {
                 let fmep = (omega - *omega_ref) * *slope + *fmep_ref;
                 fmep * (self.swept_volume_total() / (4.0 * PI)) * smooth_sign(omega, 0.5)

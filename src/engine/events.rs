@@ -63,6 +63,8 @@ pub struct CylModes {
     pub inj_at_soi: f64,
     /// Ignition-delay integral running (set at SOI).
     pub ign_active: bool,
+    /// Main-chamber (p [Pa], T [K], V [m³]) at the last IVC: Woschni's reference state.
+    pub ivc_ref: Option<[f64; 3]>,
     /// Next absolute crank angle of each event kind [rad], indexed by `EventKind as usize`.
     pub next: [f64; 6],
 }
@@ -130,6 +132,7 @@ impl Modes {
                 fuel_cycle: 0.0,
                 inj_at_soi: 0.0,
                 ign_active: false,
+                ivc_ref: None,
                 next,
             });
         }
@@ -195,6 +198,10 @@ impl Modes {
             }
             EventKind::Ivc => {
                 m.iv_open_at = None;
+                let o = engine.layout.cyl[c];
+                let v = engine.main_volume(c, theta);
+                let g = engine.gas_state(&y[o..], v);
+                m.ivc_ref = Some([g.p, g.t, v]);
                 m.next[kind.index()] = next_after(ph + engine.angles.ivc, theta);
             }
             EventKind::Evo => {

@@ -119,6 +119,12 @@ pub struct Layout {
     pub cyl: Vec<usize>,
     /// Accumulator block offset.
     pub acc: usize,
+    /// Aftercooler outlet temperature [K] (aftercooler_inertia mechanism).
+    pub ac_t_out: Option<usize>,
+    /// Filtered crankshaft acceleration [rad/s²] (transient_friction mechanism).
+    pub crank_accel: Option<usize>,
+    /// Filtered turbocharger acceleration [rad/s²] (transient_compressor mechanism).
+    pub turbo_accel: Option<usize>,
     /// Whether cylinders have prechambers.
     pub idi: bool,
     /// Total number of states.
@@ -132,8 +138,10 @@ pub struct Layout {
 }
 
 impl Layout {
-    /// Build the layout for `n_cyl` cylinders. `nominal_mass` is a typical cylinder charge [kg].
-    pub fn new(n_cyl: usize, idi: bool, nominal_mass: f64, nominal_plenum_mass: f64) -> Self {
+    /// Build the layout for `n_cyl` cylinders. `nominal_mass` is a typical cylinder charge [kg];
+    /// `extra` says which optional mechanism states exist (aftercooler outlet temperature,
+    /// filtered crank acceleration, filtered turbocharger acceleration), appended last.
+    pub fn new(n_cyl: usize, idi: bool, nominal_mass: f64, nominal_plenum_mass: f64, extra: [bool; 3]) -> Self {
         let mut names = Vec::new();
         let mut units = Vec::new();
         let mut nominal = Vec::new();
@@ -196,8 +204,14 @@ impl Layout {
             let nom = if u == "kg" { nominal_mass * 100.0 } else { nominal_mass * 100.0 * 3e5 };
             accs = accs.min(push(nm.to_string(), u, nom));
         }
+        let ac_t_out = extra[0].then(|| push("aftercooler.T_out".into(), "K", 350.0));
+        let crank_accel = extra[1].then(|| push("crank.accel_filtered".into(), "rad/s^2", 10.0));
+        let turbo_accel = extra[2].then(|| push("turbo.accel_filtered".into(), "rad/s^2", 1000.0));
         let n = names.len();
         Self {
+            ac_t_out,
+            crank_accel,
+            turbo_accel,
             crank,
             turbo,
             gov,
@@ -222,13 +236,16 @@ mod tests {
 
     #[test]
     fn names_are_unique_and_blocks_consistent() {
-        let l = Layout::new(6, true, 3e-3, 0.03);
+        let l = Layout::new(6, true, 3e-3, 0.03, [false; 3]);
         let mut s = l.names.clone();
         s.sort();
         s.dedup();
         assert_eq!(s.len(), l.n);
         assert_eq!(l.cyl[1] - l.cyl[0], cyl::LEN);
         assert_eq!(l.acc + acc::LEN, l.n);
+        let m = Layout::new(6, true, 3e-3, 0.03, [true; 3]);
+        assert_eq!(m.n, l.n + 3);
+        assert_eq!(m.names[m.turbo_accel.unwrap()], "turbo.accel_filtered");
         assert_eq!(l.names[l.cyl[2] + cyl::WALL + 4], "cyl3.T_liner_gas");
         assert_eq!(l.names[l.turbo], "turbo.omega");
     }

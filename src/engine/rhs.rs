@@ -117,7 +117,20 @@ impl Engine {
         let p1 = env.p_amb - self.tc.filter_dp;
         let t1 = env.t_amb;
         let omega_tc = y[l.turbo];
-        let comp = self.compressor_flow(omega_tc, cac.p / p1, p1, t1);
+        // Transient compressor (eq. 4): during acceleration the compressor gives a lower
+        // pressure ratio than its steady map at the same flow, so the map is read at
+        // PR_st = PR / (1 − c ā/a_max).
+        let pr = cac.p / p1;
+        // Only acceleration lowers the delivered pressure ratio, and only in the transient
+        // (the steady search runs the shaft with a reduced inertia).
+        let pr = match (self.mech.transient_compressor, l.turbo_accel) {
+            (Some((c_tr, a_max, _)), Some(i)) if modes.transient => {
+                let a = crate::physics::soft_floor(y[i], 0.0, 0.02 * a_max);
+                pr / crate::physics::soft_floor(-(a * (c_tr / a_max)) + 1.0, 0.5, 0.05)
+            }
+            _ => pr,
+        };
+        let comp = self.compressor_flow(omega_tc, pr, p1, t1);
         let air_h1 = self.gas.h_sensible(c::<S>(t1), S::zero());
         let h02 = self.gas.h_sensible(comp.t02, S::zero());
         // Back-flow (surge side) leaves with the hot-side gas.
@@ -127,9 +140,18 @@ impl Engine {
 
         // ---- aftercooler core: hot side -> intake manifold
         let (mdot_ac, cac_donor) = self.aftercooler_flow(&cac, &im);
+        let eff = self.aftercooler_effectiveness(mdot_ac);
+        let t_out_steady = cac.t - (cac.t - self.ac.t_water) * eff;
+        // Aftercooler thermal inertia (eq. 3): the outlet temperature is a state lagging its
+        // steady value; without the mechanism it is the steady value.
+        let t_out = match (self.mech.aftercooler_tau, l.ac_t_out) {
+            (Some(tau), Some(i)) => {
+                dy[i] = (t_out_steady - y[i]) / (tau / modes.wall_capacity_divisor);
+                y[i]
+            }
+            _ => t_out_steady,
+        };
         let (h_ac_out, x_ac, q_ac) = if cac_donor {
-            let eff = self.aftercooler_effectiveness(mdot_ac);
-            let t_out = cac.t - (cac.t - self.ac.t_water) * eff;
             let h_out = self.gas.h_sensible(t_out, cac.x);
             (h_out, cac.x, mdot_ac * (cac.h - h_out))
         } else {
@@ -209,16 +231,14 @@ impl Engine {
 
             // Heat transfer to walls.
             let tw = &y[o + cyl::WALL..o + cyl::WALL + cyl::N_WALL];
-            let radiating = comb.radiation_gate;
-            let h_mc = self.heat_transfer_coefficient(&mc, mean_piston_speed, self.geom.bore);
+            let ht = self.cylinder_heat_transfer(m, &mc, pc.as_ref(), v_mc, mean_piston_speed, throat_speed, &comb);
+            let (h_mc, h_pc, radiating) = (ht.h_main, ht.h_pre, ht.radiation);
             let liner_area = (self.geom.displacement(phi) + self.liner_land) * (PI * self.geom.bore);
             let q_head = self.wall_heat(h_mc, c(self.head_area), mc.t, tw[0], radiating);
             let q_piston = self.wall_heat(h_mc, c(self.piston_ht_area), mc.t, tw[2], radiating);
             let q_liner = self.wall_heat(h_mc, liner_area, mc.t, tw[4], radiating);
             let q_mc = q_head + q_piston + q_liner;
             let q_pc = if let Some(pc) = &pc {
-                let vel = smooth_max(mean_piston_speed, throat_speed.abs(), 0.1);
-                let h_pc = self.heat_transfer_coefficient(pc, vel, self.pc_diameter);
                 self.wall_heat(h_pc, c(self.pc_wall_area), pc.t, tw[6], radiating)
             } else {
                 S::zero()
@@ -248,6 +268,10 @@ impl Engine {
             torque_fric += self.cylinder_friction(phi, omega, mc.p, dxdth, env);
         }
         torque_fric += self.engine_friction(omega, env);
+        // Transient friction (eq. 2): friction rises with the cycle-filtered acceleration.
+        if let (Some((tf, _)), Some(i)) = (&self.mech.transient_friction, l.crank_accel) {
+            torque_fric *= tf.factor(y[i]);
+        }
 
         // ---- plenum balances
         self.volume_balance(&p_cac, &cac, S::zero(), S::zero(), &mut dy[l.cac..]);
@@ -259,6 +283,9 @@ impl Engine {
         // ---- turbocharger shaft
         let w_tc = smooth_max(omega_tc, c(self.tc.min_omega), 1.0);
         dy[l.turbo] = (p_turb * self.tc.mech_eff - p_comp) / (w_tc * (self.tc.inertia / modes.tc_inertia_divisor));
+        if let (Some((_, _, tau)), Some(i)) = (self.mech.transient_compressor, l.turbo_accel) {
+            dy[i] = (dy[l.turbo] - y[i]) / tau;
+        }
 
         // ---- governor rack (second order) and brake load (first-order fill lag)
         let t_tr = t - modes.t_transient_start;
@@ -282,6 +309,9 @@ impl Engine {
         dy[l.crank + crank::THETA] = omega;
         if !modes.hold_speed {
             dy[l.crank + crank::OMEGA] = (torque_gas - torque_fric - torque_brake) / inertia_eq;
+        }
+        if let (Some((_, tau)), Some(i)) = (&self.mech.transient_friction, l.crank_accel) {
+            dy[i] = (dy[l.crank + crank::OMEGA] - y[i]) / *tau;
         }
 
         // ---- accumulators (conservation checks and cycle summaries)

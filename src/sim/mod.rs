@@ -162,6 +162,10 @@ impl Simulation {
             let tw = [480.0, 420.0, 560.0, 470.0, 430.0, 380.0, 560.0, 450.0];
             y[o + cyl::WALL..o + cyl::WALL + cyl::N_WALL].copy_from_slice(&tw);
         }
+        if let Some(i) = l.ac_t_out {
+            y[i] = 325.0;
+        }
+        // Filtered accelerations (transient mechanisms) start at rest: zero.
         y
     }
 
