@@ -38,6 +38,9 @@ struct SolverArgs {
     /// Absolute tolerance, as a fraction of each state's nominal magnitude.
     #[arg(long, default_value_t = 1e-6)]
     atol: f64,
+    /// Independent variable: time (default) or crank_angle (BDF only).
+    #[arg(long, default_value = "time")]
+    independent: String,
 }
 
 #[derive(Subcommand)]
@@ -111,6 +114,16 @@ fn apply_solver(sim: &mut Simulation, a: &SolverArgs) -> Result<(), String> {
     if !(a.atol > 0.0 && a.atol < 1.0) {
         return Err(format!("--atol: {} is out of range: expected 0 < atol < 1", a.atol));
     }
+    sim.solver.independent = match a.independent.as_str() {
+        "time" => dieselsim::solver::Independent::Time,
+        "crank_angle" if sim.solver.method == Method::Bdf => dieselsim::solver::Independent::CrankAngle,
+        other => {
+            return Err(format!(
+                "--independent: \"{other}\" is not available with --solver {}: expected time, or crank_angle with bdf",
+                a.solver
+            ));
+        }
+    };
     sim.solver.rtol = a.rtol;
     sim.solver.atol = a.atol;
     Ok(())
@@ -131,7 +144,7 @@ fn run(cli: Cli) -> Result<ExitCode, String> {
     let command = cli.command.unwrap_or(Command::Run {
         model: None,
         scenario: None,
-        solver: SolverArgs { solver: "bdf".into(), rtol: 1e-6, atol: 1e-6 },
+        solver: SolverArgs { solver: "bdf".into(), rtol: 1e-6, atol: 1e-6, independent: "time".into() },
         out: None,
         traces: false,
     });

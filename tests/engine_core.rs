@@ -206,3 +206,31 @@ fn a_solver_failure_names_time_angle_cycle_and_state_and_keeps_the_cycles() {
     assert_eq!(csv.lines().count(), r.cycles.len() + 1);
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn crank_angle_formulation_agrees_with_the_time_formulation() {
+    let (m, _) = default_inputs();
+    let s = short_scenario();
+    let mut sim = simulation(&m, &s);
+    sim.solver.rtol = 1e-7;
+    let a = sim.run();
+    sim.solver.independent = dieselsim::solver::Independent::CrankAngle;
+    let b = sim.run();
+    assert!(a.error.is_none() && b.error.is_none(), "{:?} {:?}", a.error, b.error);
+    assert_eq!(a.cycles.len(), b.cycles.len());
+    assert_eq!(a.transient_events, b.transient_events);
+    let mut worst_speed: f64 = 0.0;
+    let mut worst_pmax: f64 = 0.0;
+    for (x, y) in a.cycles.iter().zip(&b.cycles) {
+        worst_speed = worst_speed.max((x.speed_rpm - y.speed_rpm).abs());
+        for (p, q) in x.pmax_bar.iter().zip(&y.pmax_bar) {
+            worst_pmax = worst_pmax.max((p - q).abs());
+        }
+    }
+    println!(
+        "time vs crank angle (rtol 1e-7): worst per-cycle speed difference {worst_speed:.2e} rpm, pmax {worst_pmax:.2e} bar; steps {} vs {}",
+        a.stats.steps, b.stats.steps
+    );
+    assert!(worst_speed < 0.05 && worst_pmax < 0.2);
+    assert!(b.mass_rel_error.abs() < 1e-8 && b.energy_rel_error < 1e-5);
+}

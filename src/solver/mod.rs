@@ -8,6 +8,7 @@
 //! for control actions the driver asks for (steady-state rack updates), never for output.
 
 pub mod closed_cycle;
+pub mod crank_angle;
 
 use crate::engine::{Engine, Environment, Modes};
 use crate::error::SimError;
@@ -66,9 +67,20 @@ pub enum LinearAlgebra {
     Dense,
 }
 
+/// Independent variable of the integration.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Independent {
+    /// Time, with the crank angle a state and crank events located by root finding (default).
+    Time,
+    /// Crank angle, with time a state and crank events as exact stop times (BDF, sparse only).
+    CrankAngle,
+}
+
 /// Solver settings.
 #[derive(Clone, Debug)]
 pub struct SolverOptions {
+    /// Independent variable.
+    pub independent: Independent,
     /// Method.
     pub method: Method,
     /// Linear algebra.
@@ -81,7 +93,13 @@ pub struct SolverOptions {
 
 impl Default for SolverOptions {
     fn default() -> Self {
-        Self { method: Method::Bdf, linear_algebra: LinearAlgebra::Sparse, rtol: 1e-6, atol: 1e-6 }
+        Self {
+            independent: Independent::Time,
+            method: Method::Bdf,
+            linear_algebra: LinearAlgebra::Sparse,
+            rtol: 1e-6,
+            atol: 1e-6,
+        }
     }
 }
 
@@ -144,6 +162,9 @@ pub fn integrate(
     opts: &SolverOptions,
     driver: &mut dyn Driver,
 ) -> (SolverStats, Result<(), SimError>) {
+    if opts.independent == Independent::CrankAngle {
+        return crank_angle::integrate_crank_angle(engine, env, modes, t0, y0, opts, driver);
+    }
     let n = y0.len();
     let start = Instant::now();
     let atol: Vec<f64> = engine.layout.nominal.iter().map(|v| v * opts.atol).collect();
@@ -355,7 +376,7 @@ where
     Eqn: OdeEquations<T = f64> + 'a,
     S: OdeSolverMethod<'a, Eqn>,
 {
-    let failed = std::cell::RefCell::new(None::<String>);
+    let failed = RefCell::new(None::<String>);
     let mut interp = |t: f64| match solver.interpolate(t) {
         Ok(v) => v.clone_as_vec(),
         Err(e) => {
@@ -364,13 +385,18 @@ where
         }
     };
     driver.observe(t0, t1, &mut interp)?;
-    match failed.into_inner() {
+    match observe_failed(failed) {
         None => Ok(()),
         Some(msg) => {
             let st = solver.state();
             Err(driver.failure(st.t, &st.y.clone_as_vec(), &st.dy.clone_as_vec(), msg, non_finite.get()))
         }
     }
+}
+
+/// The first interpolation failure recorded while the driver observed a step.
+fn observe_failed(failed: RefCell<Option<String>>) -> Option<String> {
+    failed.into_inner()
 }
 
 /// Overwrite the solver's state (forces diffsol to restart consistently: BDF at order 1,
