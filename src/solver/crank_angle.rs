@@ -112,6 +112,9 @@ pub fn integrate_crank_angle(
     (stats, result)
 }
 
+/// The right-hand side in closure form: (x, p, θ, dx/dθ).
+type RhsFn<'f> = dyn Fn(&[f64], &[f64], f64, &mut [f64]) + 'f;
+
 /// θ-layout state x (time in the crank slot) at crank angle θ → time-layout y.
 fn to_time_layout(x: &[f64], theta: f64, ti: usize) -> Vec<f64> {
     let mut y = x.to_vec();
@@ -129,7 +132,7 @@ fn drive<'a, Eqn, S>(
     stats: &mut SolverStats,
     non_finite: &Cell<Option<usize>>,
     time_stop: &Cell<f64>,
-    rhs: &dyn Fn(&[f64], &[f64], f64, &mut [f64]),
+    rhs: &RhsFn<'_>,
 ) -> Result<(), SimError>
 where
     Eqn: OdeEquations<T = f64> + 'a,
