@@ -249,8 +249,9 @@ pub struct Engine {
     pub compressor: Compressor,
     /// Turbine (map and calibration scale).
     pub turbine: Turbine,
-    /// Counts map extrapolations (only the f64 evaluations are counted, see `compressor_flow`).
-    pub extrap: ExtrapCounter,
+    /// Scratch counter the right-hand side's map evaluations write to and nobody reads:
+    /// extrapolation is counted per accepted step by [`Engine::map_extrapolation_at`].
+    pub extrap_scratch: ExtrapCounter,
     /// Turbocharger constants.
     pub tc: TurboParams,
     /// Aftercooler constants.
@@ -515,7 +516,7 @@ impl Engine {
             ex_wall_t: m.exhaust_manifold.wall_temperature_k,
             compressor,
             turbine,
-            extrap: ExtrapCounter::default(),
+            extrap_scratch: ExtrapCounter::default(),
             tc,
             ac,
             friction,

@@ -15,6 +15,7 @@ use crate::physics::heat_transfer::{WoschniPhase, WoschniReference, wall_node_ra
 use crate::physics::kinematics::CrankGeometry;
 use crate::physics::{smooth_sign, soft_clamp};
 use crate::scalar::{Scalar, c, reg_root};
+use crate::turbo::ExtrapCounter;
 use crate::units::{bar, rpm_to_rad_s};
 
 use std::f64::consts::PI;
@@ -139,11 +140,18 @@ impl Engine {
     /// Compressor flow from the map at shaft speed ω_tc [rad/s] and pressure ratio `pr`,
     /// inlet p1 [Pa], T1 [K]: ṁ = ṁ_corr (p1/p_ref)/sqrt(T1/T_ref),
     /// T02 = T1 (1 + (PR^((γ−1)/γ) − 1)/η) (physics.md §9.1–9.2).
-    pub fn compressor_flow<S: Scalar>(&self, omega_tc: S, pr: S, p1: f64, t1: f64) -> CompressorFlow<S> {
+    pub fn compressor_flow<S: Scalar>(
+        &self,
+        omega_tc: S,
+        pr: S,
+        p1: f64,
+        t1: f64,
+        counter: &ExtrapCounter,
+    ) -> CompressorFlow<S> {
         let comp = &self.compressor;
         let theta = t1 / comp.t_ref();
         let n_corr = omega_tc * (30.0 / PI) / theta.sqrt();
-        let pt = comp.compressor_point(n_corr, pr, &self.extrap);
+        let pt = comp.compressor_point(n_corr, pr, counter);
         let mdot = pt.mdot_corr * (p1 / comp.p_ref() / theta.sqrt());
         let gamma = self.gas.gamma(c::<S>(t1), S::zero());
         let eta = crate::physics::soft_floor(pt.eta, 0.3, 0.05);
@@ -169,8 +177,8 @@ impl Engine {
     }
 
     /// One turbine entry fed by an exhaust branch: (mass flow [kg/s], power [W]).
-    pub fn turbine_flow<S: Scalar>(&self, g: &Gas<S>, p4: f64, omega_tc: S) -> (S, S) {
-        let tp = self.turbine.turbine_entry(g.p, g.t, c(p4), omega_tc, g.cp, g.gamma, &self.extrap);
+    pub fn turbine_flow<S: Scalar>(&self, g: &Gas<S>, p4: f64, omega_tc: S, counter: &ExtrapCounter) -> (S, S) {
+        let tp = self.turbine.turbine_entry(g.p, g.t, c(p4), omega_tc, g.cp, g.gamma, counter);
         (tp.mdot, tp.power)
     }
 
@@ -256,6 +264,41 @@ impl Engine {
     pub fn brake_torque<S: Scalar>(&self, load: S, omega: S, modes: &Modes) -> S {
         let ratio = crate::physics::pow_pos(omega / modes.brake_ref_omega, self.brake.exponent);
         load * ratio * modes.brake_ref_torque + self.brake.c1
+    }
+}
+
+impl Engine {
+    /// Whether the turbocharger maps are extrapolated at state `y` (evaluated once per
+    /// accepted step by the recorder; the right-hand side's own evaluations, trial states
+    /// and J·v included, are not counted). Returns the counts by kind.
+    pub fn map_extrapolation_at(&self, env: &Environment, modes: &Modes, y: &[f64]) -> ExtrapCounter {
+        let counter = ExtrapCounter::default();
+        let l = &self.layout;
+        let cac = self.gas_state(&y[l.cac..], self.v_cac);
+        let p1 = env.p_amb - self.tc.filter_dp;
+        let pr = self.compressor_pressure_ratio(&cac, p1, y, modes);
+        let _ = self.compressor_flow(y[l.turbo], pr, p1, env.t_amb, &counter);
+        for b in 0..2 {
+            let ex = self.gas_state(&y[l.ex[b]..], self.v_exb);
+            let _ = self.turbine_flow(&ex, env.p_amb + self.tc.backpressure, y[l.turbo], &counter);
+        }
+        counter
+    }
+
+    /// Pressure ratio at which the compressor map is read: the plenum ratio, corrected by
+    /// the transient-compressor mechanism (eq. 4) while the shaft accelerates: during
+    /// acceleration the compressor gives a lower ratio than its steady map at the same flow,
+    /// so the map is read at PR_st = PR / (1 − c ā/a_max). Only acceleration counts, and only
+    /// in the transient (the steady search runs the shaft with a reduced inertia).
+    pub fn compressor_pressure_ratio<S: Scalar>(&self, cac: &Gas<S>, p1: f64, y: &[S], modes: &Modes) -> S {
+        let pr = cac.p / p1;
+        match (self.mech.transient_compressor, self.layout.turbo_accel) {
+            (Some((c_tr, a_max, _)), Some(i)) if modes.transient => {
+                let a = crate::physics::soft_floor(y[i], 0.0, 0.02 * a_max);
+                pr / crate::physics::soft_floor(-(a * (c_tr / a_max)) + 1.0, 0.5, 0.05)
+            }
+            _ => pr,
+        }
     }
 }
 

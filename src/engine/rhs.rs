@@ -117,20 +117,8 @@ impl Engine {
         let p1 = env.p_amb - self.tc.filter_dp;
         let t1 = env.t_amb;
         let omega_tc = y[l.turbo];
-        // Transient compressor (eq. 4): during acceleration the compressor gives a lower
-        // pressure ratio than its steady map at the same flow, so the map is read at
-        // PR_st = PR / (1 − c ā/a_max).
-        let pr = cac.p / p1;
-        // Only acceleration lowers the delivered pressure ratio, and only in the transient
-        // (the steady search runs the shaft with a reduced inertia).
-        let pr = match (self.mech.transient_compressor, l.turbo_accel) {
-            (Some((c_tr, a_max, _)), Some(i)) if modes.transient => {
-                let a = crate::physics::soft_floor(y[i], 0.0, 0.02 * a_max);
-                pr / crate::physics::soft_floor(-(a * (c_tr / a_max)) + 1.0, 0.5, 0.05)
-            }
-            _ => pr,
-        };
-        let comp = self.compressor_flow(omega_tc, pr, p1, t1);
+        let pr = self.compressor_pressure_ratio(&cac, p1, y, modes);
+        let comp = self.compressor_flow(omega_tc, pr, p1, t1, &self.extrap_scratch);
         let air_h1 = self.gas.h_sensible(c::<S>(t1), S::zero());
         let h02 = self.gas.h_sensible(comp.t02, S::zero());
         // Back-flow (surge side) leaves with the hot-side gas.
@@ -167,7 +155,7 @@ impl Engine {
         let mut mdot_turb_total = S::zero();
         let mut h_turb_total = S::zero();
         for b in 0..2 {
-            let tp = self.turbine_flow(&ex[b], p4, omega_tc);
+            let tp = self.turbine_flow(&ex[b], p4, omega_tc, &self.extrap_scratch);
             p_ex[b].add(-tp.0, ex[b].x, ex[b].h);
             p_turb += tp.1;
             mdot_turb_total += tp.0;

@@ -118,6 +118,7 @@ pub fn summary_json(sim: &Simulation, r: &RunResult) -> serde_json::Value {
         "steady_state": r.steady,
         "transient_events": r.transient_events,
         "map_extrapolation_steps": r.map_extrapolation_steps,
+        "map_extrapolation_by_kind": r.map_extrapolation_by_kind,
         "error": r.error.as_ref().map(|e| e.to_string()),
     })
 }

@@ -83,8 +83,10 @@ pub struct RunResult {
     pub energy_rel_error: f64,
     /// Events fired in the transient.
     pub transient_events: usize,
-    /// Map extrapolations counted (f64 evaluations).
+    /// Accepted transient steps at which a turbocharger map was extrapolated.
     pub map_extrapolation_steps: u64,
+    /// The same, by kind of extrapolation (a step may count under several kinds).
+    pub map_extrapolation_by_kind: std::collections::BTreeMap<&'static str, u64>,
     /// Every event handled, steady search and transient.
     pub event_log: Vec<EventRecord>,
     /// The failure, if the run did not finish.
@@ -117,6 +119,8 @@ struct Runner<'s> {
     done: bool,
     rack_limited: bool,
     net_torque: f64,
+    extrap_steps: u64,
+    extrap_kinds: std::collections::BTreeMap<&'static str, u64>,
     progress: Option<indicatif::ProgressBar>,
 }
 
@@ -267,6 +271,18 @@ impl Driver for Runner<'_> {
                     self.steady_cycles.len() + 1,
                     c.speed_rpm
                 ));
+            }
+        }
+        // Map extrapolation, counted once per accepted step of the transient.
+        if self.phase == Phase::Transient {
+            let c = e.map_extrapolation_at(&self.sim.env, &self.modes.borrow(), &y1);
+            if c.total() > 0 {
+                self.extrap_steps += 1;
+                for (k, n) in c.snapshot() {
+                    if n > 0 {
+                        *self.extrap_kinds.entry(k).or_default() += 1;
+                    }
+                }
             }
         }
         self.last_y = y1;
@@ -437,6 +453,8 @@ pub fn run(sim: &Simulation, transient: bool) -> RunResult {
         done: false,
         rack_limited: false,
         net_torque: 0.0,
+        extrap_steps: 0,
+        extrap_kinds: Default::default(),
         progress: progress_bar(sim),
     };
     let (stats, res) = integrate(e, &sim.env, &modes, t0, &y0, &sim.solver, &mut runner);
@@ -467,7 +485,8 @@ pub fn run(sim: &Simulation, transient: bool) -> RunResult {
         mass_rel_error,
         energy_rel_error,
         transient_events: runner.transient_events,
-        map_extrapolation_steps: e.extrap.total(),
+        map_extrapolation_steps: runner.extrap_steps,
+        map_extrapolation_by_kind: runner.extrap_kinds.clone(),
         event_log: runner.event_log,
         error: res.err(),
     }
