@@ -29,9 +29,12 @@ struct Cli {
 
 #[derive(clap::Args, Clone)]
 struct SolverArgs {
-    /// Integration method: bdf (default), tr_bdf2, esdirk34, tsit45.
+    /// Integration method: bdf (default), tr_bdf2, esdirk34, tsit45, or rk4 (fixed crank-angle step, see --step-deg).
     #[arg(long, default_value = "bdf")]
     solver: String,
+    /// Crank-angle step of the fixed-step rk4 scheme [°].
+    #[arg(long, default_value_t = 0.2)]
+    step_deg: f64,
     /// Relative tolerance.
     #[arg(long, default_value_t = 1e-6)]
     rtol: f64,
@@ -61,6 +64,48 @@ enum Command {
         /// Also write traces.csv every 1 °CA.
         #[arg(long)]
         traces: bool,
+    },
+    /// Tight-tolerance reference run with an estimated error per output channel.
+    Reference {
+        /// Engine model file (default: embedded MWM).
+        #[arg(long)]
+        model: Option<PathBuf>,
+        /// Scenario file (default: embedded 10→75 % load step).
+        #[arg(long)]
+        scenario: Option<PathBuf>,
+        /// Override the scenario's duration [s].
+        #[arg(long)]
+        duration_s: Option<f64>,
+        /// Relative tolerance of the reference (the check run uses a 10× tighter one).
+        #[arg(long, default_value_t = 1e-10)]
+        rtol: f64,
+        /// Output folder.
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Solver studies: `tolerance` (error and cost against rtol and step size) or `solvers`
+    /// (every method at one tolerance, serial and on several threads).
+    Study {
+        /// `tolerance` or `solvers`.
+        kind: String,
+        /// Engine model file (default: embedded MWM).
+        #[arg(long)]
+        model: Option<PathBuf>,
+        /// Scenario file (default: embedded 10→75 % load step).
+        #[arg(long)]
+        scenario: Option<PathBuf>,
+        /// Override the scenario's duration [s] (default 2 s to keep the study short).
+        #[arg(long, default_value_t = 2.0)]
+        duration_s: f64,
+        /// Methods, comma separated.
+        #[arg(long, default_value = "bdf,tr_bdf2,esdirk34,tsit45,rk4")]
+        methods: String,
+        /// Threads for the independent runs.
+        #[arg(long, default_value_t = 2)]
+        threads: usize,
+        /// Output folder.
+        #[arg(long)]
+        out: PathBuf,
     },
     /// Find the periodic steady operating point at a speed and load.
     Steady {
@@ -106,7 +151,7 @@ fn load_inputs(
 
 fn apply_solver(sim: &mut Simulation, a: &SolverArgs) -> Result<(), String> {
     sim.solver.method = Method::from_name(&a.solver).ok_or_else(|| {
-        format!("--solver: \"{}\" is not a method: expected bdf, tr_bdf2, esdirk34 or tsit45", a.solver)
+        format!("--solver: \"{}\" is not a method: expected bdf, tr_bdf2, esdirk34, tsit45 or rk4", a.solver)
     })?;
     if !(a.rtol > 0.0 && a.rtol < 1.0) {
         return Err(format!("--rtol: {} is out of range: expected 0 < rtol < 1", a.rtol));
@@ -124,6 +169,10 @@ fn apply_solver(sim: &mut Simulation, a: &SolverArgs) -> Result<(), String> {
             ));
         }
     };
+    if !(a.step_deg > 0.0 && a.step_deg <= 10.0) {
+        return Err(format!("--step-deg: {} is out of range: expected 0 < step ≤ 10 °CA", a.step_deg));
+    }
+    sim.solver.step_deg = a.step_deg;
     sim.solver.rtol = a.rtol;
     sim.solver.atol = a.atol;
     Ok(())
@@ -144,7 +193,7 @@ fn run(cli: Cli) -> Result<ExitCode, String> {
     let command = cli.command.unwrap_or(Command::Run {
         model: None,
         scenario: None,
-        solver: SolverArgs { solver: "bdf".into(), rtol: 1e-6, atol: 1e-6, independent: "time".into() },
+        solver: SolverArgs { solver: "bdf".into(), rtol: 1e-6, atol: 1e-6, independent: "time".into(), step_deg: 0.2 },
         out: None,
         traces: false,
     });
@@ -219,6 +268,37 @@ fn run(cli: Cli) -> Result<ExitCode, String> {
                 }
                 return Ok(ExitCode::from(1));
             }
+            Ok(ExitCode::SUCCESS)
+        }
+        Command::Reference { model, scenario, duration_s, rtol, out } => {
+            let (m, mut s, dir) = load_inputs(&model, &scenario).map_err(|e| e.to_string())?;
+            if let Some(d) = duration_s {
+                s.duration_s = d;
+            }
+            let sim = Simulation::new(&m, &s, dir.as_deref()).map_err(|e| e.to_string())?;
+            let rep = dieselsim::sim::reference::reference(&sim, rtol).map_err(|e| e.to_string())?;
+            dieselsim::sim::reference::write(&out, &sim, &rep).map_err(|e| e.to_string())?;
+            println!("{}", serde_json::to_string_pretty(&rep.max_estimate).unwrap_or_default());
+            println!("wrote {}", out.display());
+            Ok(ExitCode::SUCCESS)
+        }
+        Command::Study { kind, model, scenario, duration_s, methods, threads, out } => {
+            let (m, mut s, dir) = load_inputs(&model, &scenario).map_err(|e| e.to_string())?;
+            s.duration_s = duration_s;
+            let sim = Simulation::new(&m, &s, dir.as_deref()).map_err(|e| e.to_string())?;
+            let mut ms = Vec::new();
+            for name in methods.split(',') {
+                ms.push(Method::from_name(name.trim()).ok_or_else(|| {
+                    format!("--methods: \"{name}\" is not a method: expected bdf, tr_bdf2, esdirk34, tsit45 or rk4")
+                })?);
+            }
+            let text = match kind.as_str() {
+                "tolerance" => dieselsim::sim::study::tolerance_study(&sim, &ms, threads, &out),
+                "solvers" => dieselsim::sim::study::solver_study(&sim, &ms, threads, &out),
+                other => return Err(format!("study: \"{other}\" is not a study: expected tolerance or solvers")),
+            }
+            .map_err(|e| e.to_string())?;
+            println!("{text}");
             Ok(ExitCode::SUCCESS)
         }
         Command::Steady { model, speed_rpm, load_pct, solver, tolerance, max_cycles, out } => {

@@ -3,10 +3,12 @@
 
 pub mod output;
 pub mod recorder;
+pub mod reference;
 mod runner;
+pub mod study;
 
 pub use recorder::{CycleRecord, TraceRow};
-pub use runner::{EventRecord, RunResult, SteadyReport};
+pub use runner::{EventRecord, RunResult, StartState, SteadyReport};
 
 use crate::config::{ModelConfig, ScenarioConfig};
 use crate::engine::layout::{cyl, gov, vol};
@@ -62,6 +64,8 @@ pub struct Simulation {
     /// Fault injection for tests of the failure path: (transient time [s], state index)
     /// whose rate becomes NaN from then on. None in normal runs.
     pub fault_nan: Option<(f64, usize)>,
+    /// Start the transient from this state instead of searching the steady state.
+    pub start: Option<StartState>,
 }
 
 impl Simulation {
@@ -103,6 +107,7 @@ impl Simulation {
             traces: false,
             progress: false,
             fault_nan: None,
+            start: None,
         })
     }
 

@@ -169,7 +169,9 @@ impl Recorder {
         let th1 = y1[l.crank + crank::THETA];
         let y0 = interp(t0);
         let th0 = y0[l.crank + crank::THETA];
-        while self.next_grid_deg.to_radians() <= th1 + 1e-12 {
+        // A grid angle within 1e-9 rad past the step end belongs to this step: the cycle
+        // boundary must close at the stop placed exactly on it despite round-off.
+        while self.next_grid_deg.to_radians() <= th1 + 1e-9 {
             let target = self.next_grid_deg.to_radians();
             // Time at the grid angle: θ is monotone in t; Newton on the interpolant.
             let mut t = if th1 > th0 { (t0 + (target - th0) / (th1 - th0) * (t1 - t0)).clamp(t0, t1) } else { t1 };

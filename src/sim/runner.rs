@@ -49,6 +49,20 @@ pub struct SteadyReport {
     pub afr: f64,
 }
 
+/// The state at which a transient starts (the end of the steady search): reused so that
+/// runs compared in a study start from the very same point.
+#[derive(Clone, Debug)]
+pub struct StartState {
+    /// Solver time [s].
+    pub t: f64,
+    /// State.
+    pub y: Vec<f64>,
+    /// Modes (valves, injection, governor setting, brake reference) at that time.
+    pub modes: Modes,
+    /// The steady-state report.
+    pub steady: Option<SteadyReport>,
+}
+
 /// One handled crank-angle event.
 #[derive(Clone, Debug)]
 pub struct EventRecord {
@@ -91,6 +105,8 @@ pub struct RunResult {
     pub event_log: Vec<EventRecord>,
     /// The failure, if the run did not finish.
     pub error: Option<SimError>,
+    /// The transient's start state (to start other runs from the same point).
+    pub start: Option<StartState>,
 }
 
 #[derive(PartialEq)]
@@ -122,6 +138,8 @@ struct Runner<'s> {
     extrap_steps: u64,
     extrap_kinds: std::collections::BTreeMap<&'static str, u64>,
     progress: Option<indicatif::ProgressBar>,
+    start_state: Option<StartState>,
+    steady_seen: usize,
 }
 
 impl Runner<'_> {
@@ -134,6 +152,11 @@ impl Runner<'_> {
     fn steady_boundary(&mut self, y: &mut [f64]) -> Result<(), SimError> {
         let e = &self.sim.engine;
         let l = &e.layout;
+        // Act once per closed cycle (a stop without a newly closed cycle changes nothing).
+        if self.rec.cycles.len() <= self.steady_seen {
+            return Ok(());
+        }
+        self.steady_seen = self.rec.cycles.len();
         let Some(c) = self.rec.cycles.last().cloned() else { return Ok(()) };
         self.steady_cycles.push(c.clone());
         let t_full = e.full_load_torque(self.omega0());
@@ -235,6 +258,8 @@ impl Runner<'_> {
         self.t_end = self.last_t + self.sim.duration;
         self.phase = Phase::Transient;
         self.transient_start = Some((self.last_t, y.to_vec()));
+        self.start_state =
+            Some(StartState { t: self.last_t, y: y.to_vec(), modes: m.clone(), steady: self.steady_report.clone() });
         drop(m);
         self.rec.restart(e, self.last_t, y);
     }
@@ -456,6 +481,26 @@ pub fn run(sim: &Simulation, transient: bool) -> RunResult {
         extrap_steps: 0,
         extrap_kinds: Default::default(),
         progress: progress_bar(sim),
+        start_state: None,
+        steady_seen: 0,
+    };
+    // Start from a given state (a study's common start): straight into the transient.
+    let (t0, y0) = match &sim.start {
+        Some(st) if transient => {
+            let mut m = st.modes.clone();
+            m.fault_nan = sim.fault_nan.map(|(tf, i)| (st.t + tf, i));
+            *modes.borrow_mut() = m;
+            runner.phase = Phase::Transient;
+            runner.t_end = st.t + sim.duration;
+            runner.transient_start = Some((st.t, st.y.clone()));
+            runner.steady_report = st.steady.clone();
+            runner.start_state = Some(st.clone());
+            runner.rec = Recorder::new(e, st.t, &st.y, sim.traces);
+            runner.last_y = st.y.clone();
+            runner.last_t = st.t;
+            (st.t, st.y.clone())
+        }
+        _ => (t0, y0),
     };
     let (stats, res) = integrate(e, &sim.env, &modes, t0, &y0, &sim.solver, &mut runner);
     if let Some(pb) = &runner.progress {
@@ -489,5 +534,6 @@ pub fn run(sim: &Simulation, transient: bool) -> RunResult {
         map_extrapolation_by_kind: runner.extrap_kinds.clone(),
         event_log: runner.event_log,
         error: res.err(),
+        start: runner.start_state,
     }
 }

@@ -9,6 +9,7 @@
 
 pub mod closed_cycle;
 pub mod crank_angle;
+pub mod fixed_step;
 
 use crate::engine::{Engine, Environment, Modes};
 use crate::error::SimError;
@@ -33,6 +34,8 @@ pub enum Method {
     Esdirk34,
     /// Tsitouras 5(4) explicit Runge–Kutta.
     Tsit45,
+    /// Classical RK4 at a fixed crank-angle step (`SolverOptions::step_deg`), the legacy scheme.
+    Rk4Fixed,
 }
 
 impl Method {
@@ -43,6 +46,7 @@ impl Method {
             "tr_bdf2" | "trbdf2" => Some(Self::TrBdf2),
             "esdirk34" => Some(Self::Esdirk34),
             "tsit45" => Some(Self::Tsit45),
+            "rk4" | "rk4_fixed" => Some(Self::Rk4Fixed),
             _ => None,
         }
     }
@@ -53,6 +57,7 @@ impl Method {
             Self::TrBdf2 => "tr_bdf2",
             Self::Esdirk34 => "esdirk34",
             Self::Tsit45 => "tsit45",
+            Self::Rk4Fixed => "rk4_fixed",
         }
     }
 }
@@ -89,6 +94,8 @@ pub struct SolverOptions {
     pub rtol: f64,
     /// Absolute tolerance as a fraction of each state's nominal magnitude.
     pub atol: f64,
+    /// Crank-angle step of the fixed-step scheme [°].
+    pub step_deg: f64,
 }
 
 impl Default for SolverOptions {
@@ -99,6 +106,7 @@ impl Default for SolverOptions {
             linear_algebra: LinearAlgebra::Sparse,
             rtol: 1e-6,
             atol: 1e-6,
+            step_deg: 0.2,
         }
     }
 }
@@ -251,6 +259,12 @@ pub fn integrate(
         (Method::Bdf, false) => solve_with!(NalgebraMat<f64>, |p| p.bdf::<NalgebraLU<f64>>()),
         (Method::TrBdf2, false) => solve_with!(NalgebraMat<f64>, |p| p.tr_bdf2::<NalgebraLU<f64>>()),
         (Method::Esdirk34, false) => solve_with!(NalgebraMat<f64>, |p| p.esdirk34::<NalgebraLU<f64>>()),
+        (Method::Rk4Fixed, _) => {
+            *modes.borrow_mut() = saved.clone();
+            let (st, r) = fixed_step::integrate_fixed_step(engine, env, modes, t0, y0, opts.step_deg, driver);
+            stats = st;
+            r
+        }
         (Method::Tsit45, _) => solve_with!(NalgebraMat<f64>, |p| {
             *modes.borrow_mut() = saved.clone();
             p.tsit45()

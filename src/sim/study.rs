@@ -1,0 +1,367 @@
+//! Solver studies: reference runs with an error estimate, tolerance and step-size sweeps,
+//! and solver comparisons, with independent runs spread over threads (rayon). Each run is
+//! a separate, deterministic simulation, so parallel results equal serial ones bit for bit.
+
+use super::Simulation;
+use super::runner::RunResult;
+use crate::solver::Method;
+use rayon::prelude::*;
+use serde::Serialize;
+
+/// One run of a study.
+#[derive(Clone, Debug, Serialize)]
+pub struct StudyCase {
+    /// Method.
+    pub method: Method,
+    /// Relative tolerance (adaptive methods).
+    pub rtol: f64,
+    /// Crank-angle step [°] (fixed-step scheme).
+    pub step_deg: f64,
+}
+
+impl StudyCase {
+    /// A short label, e.g. `bdf rtol 1e-6` or `rk4_fixed 0.2deg`.
+    pub fn label(&self) -> String {
+        if self.method == Method::Rk4Fixed {
+            format!("{} {}deg", self.method.name(), self.step_deg)
+        } else {
+            format!("{} rtol {:e}", self.method.name(), self.rtol)
+        }
+    }
+}
+
+/// Errors of a run against a reference run, per channel (maximum absolute differences).
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct ChannelErrors {
+    /// Per-cycle mean speed [rpm].
+    pub speed_rpm: f64,
+    /// Per-cycle mean boost [bar].
+    pub boost_bar: f64,
+    /// Per-cycle mean turbocharger speed [rpm].
+    pub tc_speed_rpm: f64,
+    /// Per-cycle, per-cylinder peak pressure [bar].
+    pub pmax_bar: f64,
+    /// Per-cycle imep [bar].
+    pub imep_bar: f64,
+    /// Final speed droop [rpm].
+    pub final_droop_rpm: f64,
+    /// Cylinder pressure at every °CA (needs traces) [bar].
+    pub p_cyl_bar: f64,
+    /// Event angles: largest difference of the located angle of the same event [°CA].
+    pub event_deg: f64,
+    /// Cycles compared (fewer than the reference means the run failed or was cut).
+    pub cycles: usize,
+}
+
+/// The maximum absolute per-channel differences between `run` and `reference`.
+pub fn compare(run: &RunResult, reference: &RunResult) -> ChannelErrors {
+    let mut e = ChannelErrors { cycles: run.cycles.len().min(reference.cycles.len()), ..Default::default() };
+    for (a, b) in run.cycles.iter().zip(&reference.cycles) {
+        e.speed_rpm = e.speed_rpm.max((a.speed_rpm - b.speed_rpm).abs());
+        e.boost_bar = e.boost_bar.max((a.boost_bar - b.boost_bar).abs());
+        e.tc_speed_rpm = e.tc_speed_rpm.max((a.tc_speed_rpm - b.tc_speed_rpm).abs());
+        e.imep_bar = e.imep_bar.max((a.imep_bar - b.imep_bar).abs());
+        for (p, q) in a.pmax_bar.iter().zip(&b.pmax_bar) {
+            e.pmax_bar = e.pmax_bar.max((p - q).abs());
+        }
+    }
+    if let (Some(a), Some(b)) = (run.cycles.last(), reference.cycles.last()) {
+        e.final_droop_rpm = (a.speed_rpm - b.speed_rpm).abs();
+    }
+    for (a, b) in run.traces.iter().zip(&reference.traces) {
+        for (p, q) in a.p_cyl_bar.iter().zip(&b.p_cyl_bar) {
+            e.p_cyl_bar = e.p_cyl_bar.max((p - q).abs());
+        }
+    }
+    let ev = |r: &RunResult| r.event_log.iter().filter(|x| x.transient).map(|x| x.located).collect::<Vec<_>>();
+    for (a, b) in ev(run).iter().zip(ev(reference).iter()) {
+        e.event_deg = e.event_deg.max((a - b).abs().to_degrees());
+    }
+    e
+}
+
+/// One row of a study table.
+#[derive(Clone, Debug, Serialize)]
+pub struct StudyRow {
+    /// The case.
+    pub case: StudyCase,
+    /// Label.
+    pub label: String,
+    /// Errors against the reference.
+    pub errors: ChannelErrors,
+    /// Accepted steps.
+    pub steps: usize,
+    /// Right-hand-side evaluations (J·v products not included).
+    pub rhs_evals: usize,
+    /// J·v products.
+    pub jac_v_evals: usize,
+    /// Events handled.
+    pub events: usize,
+    /// Transient events (for the missed/duplicated check against the reference).
+    pub transient_events: usize,
+    /// Wall time of the run [s].
+    pub wall_time_s: f64,
+    /// The run's failure, if any.
+    pub error: Option<String>,
+}
+
+/// Run `cases` of `base` (each with its own method and tolerance, absolute tolerances equal
+/// to rtol times each state's nominal size), on `threads` threads (1 = serial). Traces are
+/// recorded for the per-°CA comparison.
+pub fn run_cases(base: &Simulation, cases: &[StudyCase], threads: usize) -> Vec<RunResult> {
+    // Each run gets its own copy of the simulation (the engine holds interior-mutable
+    // scratch counters, so copies are made here and moved into the threads).
+    let sims: Vec<Simulation> = cases
+        .iter()
+        .map(|c| {
+            let mut s = base.clone();
+            s.solver.method = c.method;
+            s.solver.rtol = c.rtol;
+            // Absolute tolerances follow rtol (as fractions of each state's nominal size),
+            // or the error stalls at the absolute tolerance as rtol tightens.
+            if c.method != Method::Rk4Fixed {
+                s.solver.atol = c.rtol;
+            }
+            s.solver.step_deg = c.step_deg;
+            s.traces = true;
+            s.progress = false;
+            s
+        })
+        .collect();
+    if threads <= 1 {
+        return sims.iter().map(Simulation::run).collect();
+    }
+    match rayon::ThreadPoolBuilder::new().num_threads(threads).build() {
+        Ok(pool) => pool.install(|| sims.into_par_iter().map(|s| s.run()).collect()),
+        Err(_) => sims.iter().map(Simulation::run).collect(),
+    }
+}
+
+/// Table rows of runs against a reference run.
+pub fn rows(cases: &[StudyCase], runs: &[RunResult], reference: &RunResult) -> Vec<StudyRow> {
+    cases
+        .iter()
+        .zip(runs)
+        .map(|(c, r)| StudyRow {
+            case: c.clone(),
+            label: c.label(),
+            errors: compare(r, reference),
+            steps: r.stats.steps,
+            rhs_evals: r.stats.rhs_evals,
+            jac_v_evals: r.stats.jac_v_evals,
+            events: r.stats.events,
+            transient_events: r.transient_events,
+            wall_time_s: r.stats.wall_time_s,
+            error: r.error.as_ref().map(|e| e.to_string()),
+        })
+        .collect()
+}
+
+/// CSV of study rows.
+pub fn rows_csv(rows: &[StudyRow]) -> String {
+    let mut s = String::from(
+        "label,method,rtol,step_deg,err_speed_rpm,err_boost_bar,err_tc_speed_rpm,err_pmax_bar,err_imep_bar,err_final_droop_rpm,err_p_cyl_bar,err_event_deg,cycles,steps,rhs_evals,jac_v_evals,events,transient_events,wall_time_s,error\n",
+    );
+    for r in rows {
+        let e = &r.errors;
+        s.push_str(&format!(
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
+            r.label,
+            r.case.method.name(),
+            r.case.rtol,
+            r.case.step_deg,
+            e.speed_rpm,
+            e.boost_bar,
+            e.tc_speed_rpm,
+            e.pmax_bar,
+            e.imep_bar,
+            e.final_droop_rpm,
+            e.p_cyl_bar,
+            e.event_deg,
+            e.cycles,
+            r.steps,
+            r.rhs_evals,
+            r.jac_v_evals,
+            r.events,
+            r.transient_events,
+            r.wall_time_s,
+            r.error.as_deref().unwrap_or("").replace(',', ";")
+        ));
+    }
+    s
+}
+
+/// Tolerance proportionality: the slope of log(error) against log(rtol) over the rows of
+/// one method whose error is above `floor` (the reference's own error); 1 means the error is
+/// proportional to rtol. None with fewer than two usable rows.
+pub fn proportionality(rows: &[StudyRow], method: Method, floor: f64) -> Option<f64> {
+    let pts: Vec<(f64, f64)> = rows
+        .iter()
+        .filter(|r| r.case.method == method && r.error.is_none() && r.errors.speed_rpm > floor)
+        .map(|r| (r.case.rtol.ln(), r.errors.speed_rpm.ln()))
+        .collect();
+    if pts.len() < 2 {
+        return None;
+    }
+    let n = pts.len() as f64;
+    let (mx, my) = (pts.iter().map(|p| p.0).sum::<f64>() / n, pts.iter().map(|p| p.1).sum::<f64>() / n);
+    let sxy: f64 = pts.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum();
+    let sxx: f64 = pts.iter().map(|p| (p.0 - mx).powi(2)).sum();
+    (sxx > 0.0).then(|| sxy / sxx)
+}
+
+/// Tolerances of the tolerance study (adaptive methods).
+pub const STUDY_RTOLS: [f64; 7] = [1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9];
+/// Steps of the fixed-step scheme [°CA].
+pub const STUDY_STEPS_DEG: [f64; 7] = [2.0, 1.0, 0.5, 0.2, 0.1, 0.05, 0.02];
+/// Tolerance of the study's reference run (BDF).
+pub const REFERENCE_RTOL: f64 = 1e-10;
+
+fn io(path: &std::path::Path, e: std::io::Error) -> crate::error::SimError {
+    crate::error::SimError::Io { path: path.display().to_string(), source: e }
+}
+
+/// The reference run of a study: BDF at [`REFERENCE_RTOL`] with traces. Its steady start
+/// becomes the start of every other run of the study (`Simulation::start`), so the runs
+/// differ only by their integration of the transient.
+pub fn reference_run(base: &Simulation) -> RunResult {
+    let case = StudyCase { method: Method::Bdf, rtol: REFERENCE_RTOL, step_deg: 0.0 };
+    run_cases(base, &[case], 1).pop().unwrap_or_else(|| base.run())
+}
+
+/// `base` set to start from the reference's start state.
+pub fn from_reference_start(base: &Simulation, reference: &RunResult) -> Simulation {
+    let mut s = base.clone();
+    s.start = reference.start.clone();
+    s
+}
+
+/// Whether the speed error falls (or stays below `floor`) as the tolerance tightens.
+pub fn monotone(rows: &[StudyRow], method: Method, floor: f64) -> bool {
+    let errs: Vec<f64> = rows.iter().filter(|r| r.case.method == method).map(|r| r.errors.speed_rpm).collect();
+    errs.windows(2).all(|w| w[1] <= w[0] || w[1] <= floor)
+}
+
+/// `dieselsim study tolerance`: every method over [`STUDY_RTOLS`] (the fixed-step scheme
+/// over [`STUDY_STEPS_DEG`]) against a BDF run at [`REFERENCE_RTOL`]; writes `study.csv` and
+/// `study.json` into `out` and returns a printable table.
+pub fn tolerance_study(
+    base: &Simulation,
+    methods: &[Method],
+    threads: usize,
+    out: &std::path::Path,
+) -> Result<String, crate::error::SimError> {
+    let t0 = std::time::Instant::now();
+    let reference = reference_run(base);
+    if let Some(e) = &reference.error {
+        return Err(crate::error::SimError::Io {
+            path: "(reference run)".into(),
+            source: std::io::Error::other(e.to_string()),
+        });
+    }
+    let mut cases = Vec::new();
+    for &m in methods {
+        if m == Method::Rk4Fixed {
+            cases.extend(STUDY_STEPS_DEG.iter().map(|&s| StudyCase { method: m, rtol: 0.0, step_deg: s }));
+        } else {
+            cases.extend(STUDY_RTOLS.iter().map(|&r| StudyCase { method: m, rtol: r, step_deg: 0.2 }));
+        }
+    }
+    let base = &from_reference_start(base, &reference);
+    let runs = run_cases(base, &cases, threads);
+    let table = rows(&cases, &runs, &reference);
+    // The reference's own error: a tenth of the distance to the best BDF run (error ∝ rtol).
+    let best =
+        table.iter().filter(|r| r.case.method == Method::Bdf).map(|r| r.errors.speed_rpm).fold(f64::INFINITY, f64::min);
+    let floor = if best.is_finite() { best / 10.0 } else { 0.0 };
+    let mut props = serde_json::Map::new();
+    for &m in methods {
+        if m != Method::Rk4Fixed {
+            props.insert(
+                m.name().into(),
+                serde_json::json!({ "slope_log_err_vs_log_rtol": proportionality(&table, m, 10.0 * floor), "monotone": monotone(&table, m, 10.0 * floor) }),
+            );
+        }
+    }
+    std::fs::create_dir_all(out).map_err(|e| io(out, e))?;
+    let p = out.join("study.csv");
+    std::fs::write(&p, rows_csv(&table)).map_err(|e| io(&p, e))?;
+    let json = serde_json::json!({
+        "reference": { "method": "bdf", "rtol": REFERENCE_RTOL, "steps": reference.stats.steps, "wall_time_s": reference.stats.wall_time_s, "estimated_own_speed_error_rpm": floor, "transient_events": reference.transient_events },
+        "threads": threads,
+        "study_wall_time_s": t0.elapsed().as_secs_f64(),
+        "proportionality": props,
+        "rows": table,
+    });
+    let p = out.join("study.json");
+    std::fs::write(&p, serde_json::to_string_pretty(&json).unwrap_or_default()).map_err(|e| io(&p, e))?;
+    let mut text = String::from(
+        "label                      err_speed_rpm  err_pmax_bar  err_p_cyl_bar  events  steps     rhs      wall_s\n",
+    );
+    for r in &table {
+        text.push_str(&format!(
+            "{:<26} {:>13.3e} {:>13.3e} {:>14.3e} {:>7} {:>7} {:>8} {:>9.3}{}\n",
+            r.label,
+            r.errors.speed_rpm,
+            r.errors.pmax_bar,
+            r.errors.p_cyl_bar,
+            r.transient_events,
+            r.steps,
+            r.rhs_evals,
+            r.wall_time_s,
+            r.error.as_ref().map(|e| format!("  FAILED: {e}")).unwrap_or_default()
+        ));
+    }
+    text.push_str(&format!(
+        "reference: bdf rtol {REFERENCE_RTOL:e}, {} transient events; proportionality {}\n",
+        reference.transient_events,
+        serde_json::Value::Object(props)
+    ));
+    Ok(text)
+}
+
+/// `dieselsim study solvers`: every method at rtol 1e-6 (fixed step 0.2 °CA), run serially
+/// and on `threads` threads; checks the parallel results equal the serial ones and reports
+/// both wall times. Writes `solvers.csv` and `solvers.json`.
+pub fn solver_study(
+    base: &Simulation,
+    methods: &[Method],
+    threads: usize,
+    out: &std::path::Path,
+) -> Result<String, crate::error::SimError> {
+    let reference = reference_run(base);
+    let base = &from_reference_start(base, &reference);
+    let cases: Vec<StudyCase> = methods.iter().map(|&m| StudyCase { method: m, rtol: 1e-6, step_deg: 0.2 }).collect();
+    let t_serial = std::time::Instant::now();
+    let serial = run_cases(base, &cases, 1);
+    let t_serial = t_serial.elapsed().as_secs_f64();
+    let t_par = std::time::Instant::now();
+    let parallel = run_cases(base, &cases, threads);
+    let t_par = t_par.elapsed().as_secs_f64();
+    let identical = serial
+        .iter()
+        .zip(&parallel)
+        .all(|(a, b)| super::output::cycles_csv(base, a) == super::output::cycles_csv(base, b));
+    let table = rows(&cases, &serial, &reference);
+    std::fs::create_dir_all(out).map_err(|e| io(out, e))?;
+    let p = out.join("solvers.csv");
+    std::fs::write(&p, rows_csv(&table)).map_err(|e| io(&p, e))?;
+    let json = serde_json::json!({
+        "serial_wall_time_s": t_serial, "parallel_wall_time_s": t_par, "threads": threads,
+        "parallel_over_serial": t_par / t_serial, "parallel_results_identical": identical, "rows": table,
+    });
+    let p = out.join("solvers.json");
+    std::fs::write(&p, serde_json::to_string_pretty(&json).unwrap_or_default()).map_err(|e| io(&p, e))?;
+    let mut text = String::new();
+    for r in &table {
+        text.push_str(&format!(
+            "{:<26} err_speed {:.3e} rpm, err_pmax {:.3e} bar, {} steps, {} rhs, {:.3} s\n",
+            r.label, r.errors.speed_rpm, r.errors.pmax_bar, r.steps, r.rhs_evals, r.wall_time_s
+        ));
+    }
+    text.push_str(&format!(
+        "serial {t_serial:.2} s, {threads} threads {t_par:.2} s (ratio {:.2}); parallel results identical: {identical}\n",
+        t_par / t_serial
+    ));
+    Ok(text)
+}

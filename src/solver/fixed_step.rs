@@ -1,0 +1,122 @@
+//! The legacy scheme of classic transient codes: classical fourth-order Runge–Kutta marching
+//! at a fixed crank-angle step (`--step-deg`), crank angle as the independent variable
+//! (dy/dθ = f/ω, dt/dθ = 1/ω). A step that would cross a crank event is shortened to land on
+//! it, and the march then rejoins the regular grid θ₀ + kΔθ, so cycle boundaries are grid
+//! points. Time stops of the driver (end of the transient) are taken at the first step end
+//! at or after them. No error control: accuracy is set by the step alone.
+
+use super::{Driver, SolverStats};
+use crate::engine::{Engine, Environment, Modes};
+use crate::error::SimError;
+use std::cell::RefCell;
+use std::time::Instant;
+
+/// March with RK4 at `step_deg` °CA from `(t0, y0)` until the driver is finished.
+pub fn integrate_fixed_step(
+    engine: &Engine,
+    env: &Environment,
+    modes: &RefCell<Modes>,
+    t0: f64,
+    y0: &[f64],
+    step_deg: f64,
+    driver: &mut dyn Driver,
+) -> (SolverStats, Result<(), SimError>) {
+    let start = Instant::now();
+    let n = y0.len();
+    let ti = engine.layout.crank;
+    let wi = ti + 1;
+    let h = step_deg.to_radians();
+    let mut stats = SolverStats { method: format!("rk4_fixed_{step_deg}deg"), ..Default::default() };
+    // θ-form state: the crank slot holds the time.
+    let f = |theta: f64, x: &[f64], out: &mut [f64], evals: &mut usize| {
+        let mut y = x.to_vec();
+        y[ti] = theta;
+        engine.rhs(env, &modes.borrow(), x[ti], &y, out);
+        let w = y[wi];
+        for d in out.iter_mut() {
+            *d /= w;
+        }
+        out[ti] = 1.0 / w;
+        *evals += 1;
+    };
+    let theta0 = y0[ti];
+    let mut theta = theta0;
+    let mut x = y0.to_vec();
+    x[ti] = t0;
+    let (mut k1, mut k2, mut k3, mut k4, mut tmp) =
+        (vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+    let mut evals = 0usize;
+    let mut grid_index: u64 = 0;
+    let result = loop {
+        let t_now = x[ti];
+        if driver.finished(t_now) {
+            break Ok(());
+        }
+        // Next grid point and next event: the step ends at whichever comes first.
+        let mut next_grid = theta0 + (grid_index + 1) as f64 * h;
+        while next_grid <= theta + 1e-12 {
+            grid_index += 1;
+            next_grid = theta0 + (grid_index + 1) as f64 * h;
+        }
+        let th_event = modes.borrow().theta_next();
+        let th_end = next_grid.min(th_event);
+        let dh = th_end - theta;
+        // The driver's next time stop, asked before the step changes its bookkeeping.
+        let time_stop = driver.next_stop(t_now);
+        f(theta, &x, &mut k1, &mut evals);
+        for i in 0..n {
+            tmp[i] = x[i] + 0.5 * dh * k1[i];
+        }
+        f(theta + 0.5 * dh, &tmp, &mut k2, &mut evals);
+        for i in 0..n {
+            tmp[i] = x[i] + 0.5 * dh * k2[i];
+        }
+        f(theta + 0.5 * dh, &tmp, &mut k3, &mut evals);
+        for i in 0..n {
+            tmp[i] = x[i] + dh * k3[i];
+        }
+        f(th_end, &tmp, &mut k4, &mut evals);
+        let x0 = x.clone();
+        for i in 0..n {
+            x[i] += dh / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+        }
+        stats.steps += 1;
+        // Observe the step with linear interpolation in θ (the legacy codes' output is the
+        // step ends; the recorder's grid points fall on them when Δθ divides 1°).
+        let (t0s, t1s) = (x0[ti], x[ti]);
+        let th0 = theta;
+        let mut interp = |t: f64| {
+            let a = if t1s > t0s { ((t - t0s) / (t1s - t0s)).clamp(0.0, 1.0) } else { 1.0 };
+            let mut y: Vec<f64> = x0.iter().zip(&x).map(|(p, q)| p + a * (q - p)).collect();
+            y[ti] = th0 + a * dh;
+            y
+        };
+        if let Err(e) = driver.observe(t0s, t1s, &mut interp) {
+            break Err(e);
+        }
+        theta = th_end;
+        let mut y = x.clone();
+        y[ti] = theta;
+        if !y.iter().all(|v| v.is_finite()) {
+            let i = y.iter().position(|v| !v.is_finite());
+            break Err(driver.failure(x[ti], &y, &vec![0.0; n], "the fixed-step state became non-finite".into(), i));
+        }
+        if th_event <= th_end + 1e-12 {
+            stats.events += 1;
+            if let Err(e) = driver.on_event(x[ti], &mut y) {
+                break Err(e);
+            }
+        }
+        if time_stop.is_some_and(|ts| ts <= x[ti] + 1e-9)
+            && let Err(e) = driver.on_stop(x[ti], &mut y)
+        {
+            break Err(e);
+        }
+        let t_keep = x[ti];
+        x.copy_from_slice(&y);
+        x[ti] = t_keep;
+    };
+    stats.rhs_evals = evals;
+    stats.wall_time_s = start.elapsed().as_secs_f64();
+    (stats, result)
+}
