@@ -48,9 +48,32 @@ fn benches(c: &mut Criterion) {
     c.bench_function("engine_cycle_1250rpm_full_load", |b| b.iter(|| black_box(one.steady_only().steady_cycles.len())));
 }
 
+/// Two engine cycles at 1250 rpm full load with every method (rtol 1e-6; RK4 at 0.2 °CA).
+fn methods(c: &mut Criterion) {
+    use dieselsim::solver::{LinearAlgebra, Method};
+    let mut g = c.benchmark_group("two_cycles_1250rpm_full_load");
+    let cases = [
+        ("bdf_sparse", Method::Bdf, LinearAlgebra::Sparse),
+        ("bdf_dense", Method::Bdf, LinearAlgebra::Dense),
+        ("tr_bdf2_sparse", Method::TrBdf2, LinearAlgebra::Sparse),
+        ("esdirk34_sparse", Method::Esdirk34, LinearAlgebra::Sparse),
+        ("tsit45", Method::Tsit45, LinearAlgebra::Sparse),
+        ("rk4_fixed_0.2deg", Method::Rk4Fixed, LinearAlgebra::Sparse),
+    ];
+    for (name, method, la) in cases {
+        let mut sim = simulation(1250.0, 100.0);
+        sim.solver.method = method;
+        sim.solver.linear_algebra = la;
+        sim.steady.max_cycles = 2;
+        sim.steady.tolerance = 0.0;
+        g.bench_function(name, |b| b.iter(|| black_box(sim.steady_only().steady_cycles.len())));
+    }
+    g.finish();
+}
+
 criterion_group! {
     name = engine;
     config = Criterion::default().sample_size(10).measurement_time(Duration::from_secs(3)).warm_up_time(Duration::from_secs(1));
-    targets = benches
+    targets = benches, methods
 }
 criterion_main!(engine);

@@ -83,10 +83,11 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
     },
-    /// Solver studies: `tolerance` (error and cost against rtol and step size) or `solvers`
-    /// (every method at one tolerance, serial and on several threads).
+    /// Solver studies: `tolerance` (error and cost against rtol and step size), `solvers`
+    /// (every method at one tolerance, serial and on several threads) or `scaling`.
     Study {
-        /// `tolerance` or `solvers`.
+        /// `tolerance`, `solvers` or `scaling` (1–16-cylinder engines derived from the model,
+        /// sparse vs dense).
         kind: String,
         /// Engine model file (default: embedded MWM).
         #[arg(long)]
@@ -295,7 +296,10 @@ fn run(cli: Cli) -> Result<ExitCode, String> {
             let text = match kind.as_str() {
                 "tolerance" => dieselsim::sim::study::tolerance_study(&sim, &ms, threads, &out),
                 "solvers" => dieselsim::sim::study::solver_study(&sim, &ms, threads, &out),
-                other => return Err(format!("study: \"{other}\" is not a study: expected tolerance or solvers")),
+                "scaling" => dieselsim::sim::study::scaling_study(&m, &s, dir.as_deref(), &[1, 2, 4, 6, 8, 12, 16], 4, &out),
+                other => {
+                    return Err(format!("study: \"{other}\" is not a study: expected tolerance, solvers or scaling"));
+                }
             }
             .map_err(|e| e.to_string())?;
             println!("{text}");

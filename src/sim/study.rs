@@ -365,3 +365,116 @@ pub fn solver_study(
     ));
     Ok(text)
 }
+
+/// A model derived from `m` with `n` cylinders: firing order 1..n at equal spacing, the
+/// exhaust split into two branches (first and second half), turbocharger flows and the
+/// full-load torque scaled by n/6 (the reference engine has 6). Geometry per cylinder is
+/// unchanged. Used by the scaling study.
+pub fn derived_model(m: &crate::config::ModelConfig, n: usize) -> crate::config::ModelConfig {
+    let mut d = m.clone();
+    let n0 = m.cylinders.n_cylinders as f64;
+    let f = n as f64 / n0;
+    d.name = format!("{} derived, {n} cylinders", m.name);
+    d.cylinders.n_cylinders = n;
+    d.cylinders.firing_order = (1..=n).collect();
+    let half = n.div_ceil(2);
+    d.exhaust_manifold.branches = vec![(1..=half).collect(), (half + 1..=n).collect()];
+    d.exhaust_manifold.branch_volume_l *= f;
+    d.intake_manifold.volume_l *= f;
+    d.aftercooler.volume_l *= f;
+    d.aftercooler.reference_flow_kg_s *= f;
+    d.turbocharger.compressor_flow_scale *= f;
+    d.turbocharger.turbine_flow_scale *= f;
+    d.turbocharger.inertia_kg_m2 *= f;
+    d.crankshaft.total_inertia_kg_m2 *= f;
+    for t in d.brake.full_load_torque_nm.iter_mut() {
+        *t *= f;
+    }
+    d.injection.cylinder_fuel_factors = Vec::new();
+    d
+}
+
+/// One row of the scaling study.
+#[derive(Clone, Debug, Serialize)]
+pub struct ScalingRow {
+    /// Cylinders.
+    pub cylinders: usize,
+    /// States.
+    pub states: usize,
+    /// `sparse` or `dense`.
+    pub linear_algebra: String,
+    /// Cycles integrated.
+    pub cycles: usize,
+    /// Wall time per cycle [s].
+    pub wall_per_cycle_s: f64,
+    /// Wall time per cycle and cylinder [s].
+    pub wall_per_cycle_per_cylinder_s: f64,
+    /// Steps per cycle.
+    pub steps_per_cycle: f64,
+}
+
+/// `dieselsim study scaling`: cost per simulated cycle of derived engines of 1, 2, 4, 6, 8,
+/// 12 and 16 cylinders, sparse against dense linear algebra, on a fixed number of steady
+/// cycles at the base scenario's initial point. Writes `scaling.csv`/`scaling.json`.
+pub fn scaling_study(
+    model: &crate::config::ModelConfig,
+    scenario: &crate::config::ScenarioConfig,
+    model_dir: Option<&std::path::Path>,
+    cylinders: &[usize],
+    cycles: usize,
+    out: &std::path::Path,
+) -> Result<String, crate::error::SimError> {
+    let mut rows_out = Vec::new();
+    for &n in cylinders {
+        let m = derived_model(model, n);
+        let issues = crate::config::validate_model(&m);
+        if !issues.is_empty() {
+            return Err(crate::error::ConfigError { file: format!("(derived {n}-cylinder model)"), issues }.into());
+        }
+        for la in [crate::solver::LinearAlgebra::Sparse, crate::solver::LinearAlgebra::Dense] {
+            let mut sim = Simulation::new(&m, scenario, model_dir)?;
+            sim.solver.linear_algebra = la;
+            sim.steady.max_cycles = cycles;
+            sim.steady.tolerance = 0.0;
+            let r = sim.steady_only();
+            let done = r.steady_cycles.len().max(1);
+            let w = r.stats.wall_time_s / done as f64;
+            rows_out.push(ScalingRow {
+                cylinders: n,
+                states: sim.engine.layout.n,
+                linear_algebra: if la == crate::solver::LinearAlgebra::Sparse { "sparse" } else { "dense" }.into(),
+                cycles: done,
+                wall_per_cycle_s: w,
+                wall_per_cycle_per_cylinder_s: w / n as f64,
+                steps_per_cycle: r.stats.steps as f64 / done as f64,
+            });
+        }
+    }
+    std::fs::create_dir_all(out).map_err(|e| io(out, e))?;
+    let mut csv = String::from("cylinders,states,linear_algebra,cycles,wall_per_cycle_s,wall_per_cycle_per_cylinder_s,steps_per_cycle\n");
+    let mut text = String::from("cyl states  la      s/cycle   s/cycle/cyl  steps/cycle\n");
+    for r in &rows_out {
+        csv.push_str(&format!(
+            "{},{},{},{},{},{},{}\n",
+            r.cylinders, r.states, r.linear_algebra, r.cycles, r.wall_per_cycle_s, r.wall_per_cycle_per_cylinder_s, r.steps_per_cycle
+        ));
+        text.push_str(&format!(
+            "{:>3} {:>6}  {:<6} {:>9.4} {:>12.5} {:>12.0}\n",
+            r.cylinders, r.states, r.linear_algebra, r.wall_per_cycle_s, r.wall_per_cycle_per_cylinder_s, r.steps_per_cycle
+        ));
+    }
+    let per_cyl = |n: usize| {
+        rows_out.iter().find(|r| r.cylinders == n && r.linear_algebra == "sparse").map(|r| r.wall_per_cycle_per_cylinder_s)
+    };
+    let ratio = match (per_cyl(6), per_cyl(16)) {
+        (Some(a), Some(b)) => Some(b / a),
+        _ => None,
+    };
+    text.push_str(&format!("sparse per-cylinder cost ratio 16/6 cylinders: {ratio:?}\n"));
+    let p = out.join("scaling.csv");
+    std::fs::write(&p, csv).map_err(|e| io(&p, e))?;
+    let p = out.join("scaling.json");
+    let j = serde_json::json!({ "rows": rows_out, "per_cylinder_cost_ratio_16_over_6_sparse": ratio });
+    std::fs::write(&p, serde_json::to_string_pretty(&j).unwrap_or_default()).map_err(|e| io(&p, e))?;
+    Ok(text)
+}
