@@ -41,6 +41,10 @@ struct SolverArgs {
     /// Absolute tolerance, as a fraction of each state's nominal magnitude.
     #[arg(long, default_value_t = 1e-6)]
     atol: f64,
+    /// Valve events: restart (default: each stops and restarts the solver) or located (found on
+    /// the interpolant without a restart; injection events still restart).
+    #[arg(long, default_value = "restart")]
+    valve_events: String,
     /// Independent variable: time (default) or crank_angle (BDF only).
     #[arg(long, default_value = "time")]
     independent: String,
@@ -174,6 +178,11 @@ fn apply_solver(sim: &mut Simulation, a: &SolverArgs) -> Result<(), String> {
         return Err(format!("--step-deg: {} is out of range: expected 0 < step ≤ 10 °CA", a.step_deg));
     }
     sim.solver.step_deg = a.step_deg;
+    sim.solver.valve_events = match a.valve_events.as_str() {
+        "restart" => dieselsim::solver::ValveEvents::Restart,
+        "located" => dieselsim::solver::ValveEvents::Located,
+        other => return Err(format!("--valve-events: \"{other}\" is not an option: expected restart or located")),
+    };
     sim.solver.rtol = a.rtol;
     sim.solver.atol = a.atol;
     Ok(())
@@ -194,7 +203,14 @@ fn run(cli: Cli) -> Result<ExitCode, String> {
     let command = cli.command.unwrap_or(Command::Run {
         model: None,
         scenario: None,
-        solver: SolverArgs { solver: "bdf".into(), rtol: 1e-6, atol: 1e-6, independent: "time".into(), step_deg: 0.2 },
+        solver: SolverArgs {
+            solver: "bdf".into(),
+            rtol: 1e-6,
+            atol: 1e-6,
+            independent: "time".into(),
+            step_deg: 0.2,
+            valve_events: "restart".into(),
+        },
         out: None,
         traces: false,
     });
@@ -296,7 +312,9 @@ fn run(cli: Cli) -> Result<ExitCode, String> {
             let text = match kind.as_str() {
                 "tolerance" => dieselsim::sim::study::tolerance_study(&sim, &ms, threads, &out),
                 "solvers" => dieselsim::sim::study::solver_study(&sim, &ms, threads, &out),
-                "scaling" => dieselsim::sim::study::scaling_study(&m, &s, dir.as_deref(), &[1, 2, 4, 6, 8, 12, 16], 4, &out),
+                "scaling" => {
+                    dieselsim::sim::study::scaling_study(&m, &s, dir.as_deref(), &[1, 2, 4, 6, 8, 12, 16], 4, &out)
+                }
                 other => {
                     return Err(format!("study: \"{other}\" is not a study: expected tolerance, solvers or scaling"));
                 }

@@ -49,6 +49,9 @@ fn jacobian_vector_product_matches_central_differences() {
     // Every mode on so that valves, throat, injection and combustion all contribute.
     let mut modes = Modes::new(e, y[e.layout.crank]);
     modes.all_on();
+    // all_on is the sparsity probe's setting: valves held half open at a fixed lift. Here the
+    // valves are open through their modes, so the lift follows the crank angle.
+    modes.probe_valves_open = false;
     modes.brake_ref_omega = sim.omega0;
     modes.brake_ref_torque = 1000.0;
     let mut worst: f64 = 0.0;

@@ -191,6 +191,8 @@ impl Engine {
     #[allow(clippy::too_many_arguments)]
     pub fn cylinder_heat_transfer<S: Scalar>(
         &self,
+        modes: &Modes,
+        crank_phi: S,
         m: &CylModes,
         mc: &Gas<S>,
         pc: Option<&Gas<S>>,
@@ -211,7 +213,14 @@ impl Engine {
                 CylinderHeat { h_main, h_pre, radiation: comb.radiation_gate }
             }
             HeatModel::Woschni(w) => {
-                let phase = if m.iv_open_at.is_some() || m.ev_open_at.is_some() {
+                let valve_open = if modes.valve_events_restart {
+                    m.iv_open_at.is_some() || m.ev_open_at.is_some()
+                } else {
+                    let ph = crank_phi.re();
+                    self.valve_since_open(modes, None, ph, self.angles.ivo, self.intake.duration, ph).is_some()
+                        || self.valve_since_open(modes, None, ph, self.angles.evo, self.exhaust.duration, ph).is_some()
+                };
+                let phase = if valve_open {
                     WoschniPhase::GasExchange
                 } else if comb.radiation_gate.re() > 0.5 {
                     WoschniPhase::CombustionExpansion

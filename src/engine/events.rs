@@ -92,6 +92,12 @@ pub struct Modes {
     pub brake_ref_torque: f64,
     /// Reference speed of the brake law [rad/s].
     pub brake_ref_omega: f64,
+    /// Valve events restart the solver (true), or are located on the interpolant without a
+    /// restart (false: the valve areas then follow the crank angle directly; the sin² lift has
+    /// zero slope at opening and closing, so the right-hand side stays C¹ across them).
+    pub valve_events_restart: bool,
+    /// Sparsity probe only: every valve treated as half open.
+    pub probe_valves_open: bool,
     /// Fault injection for testing the failure path: from this time on [s], the rate of
     /// the named state index is NaN (None in every normal run).
     pub fault_nan: Option<(f64, usize)>,
@@ -147,6 +153,8 @@ impl Modes {
             speed_setting0_rpm: 0.0,
             brake_ref_torque: 0.0,
             brake_ref_omega: 1.0,
+            valve_events_restart: true,
+            probe_valves_open: false,
             fault_nan: None,
         }
     }
@@ -164,19 +172,39 @@ impl Modes {
         self.hold_speed = false;
         self.hold_rack = false;
         self.transient = true;
+        self.probe_valves_open = true;
     }
 
-    /// The next event angle over all cylinders [rad].
+    /// The next angle [rad] of the events that stop the solver: all of them, or only SOI and
+    /// EOI when valve events are located without a restart.
     pub fn theta_next(&self) -> f64 {
-        self.cyl.iter().flat_map(|c| c.next.iter()).copied().fold(f64::INFINITY, f64::min)
+        let kinds: &[EventKind] =
+            if self.valve_events_restart { &EventKind::ALL } else { &[EventKind::Soi, EventKind::Eoi] };
+        self.cyl.iter().flat_map(|c| kinds.iter().map(|k| c.next[k.index()])).fold(f64::INFINITY, f64::min)
+    }
+
+    /// The next valve event (cylinder, kind, angle [rad]).
+    pub fn next_valve_event(&self) -> Option<(usize, EventKind, f64)> {
+        let mut best: Option<(usize, EventKind, f64)> = None;
+        for (c, m) in self.cyl.iter().enumerate() {
+            for k in [EventKind::Ivo, EventKind::Ivc, EventKind::Evo, EventKind::Evc] {
+                let a = m.next[k.index()];
+                if best.is_none_or(|b| a < b.2) {
+                    best = Some((c, k, a));
+                }
+            }
+        }
+        best
     }
 
     /// Events due at `theta` (within `tol` rad), in cylinder then table order, so that
     /// simultaneous events are handled together in a defined order.
     pub fn due(&self, theta: f64, tol: f64) -> Vec<(usize, EventKind)> {
         let mut v = Vec::new();
+        let kinds: &[EventKind] =
+            if self.valve_events_restart { &EventKind::ALL } else { &[EventKind::Soi, EventKind::Eoi] };
         for (c, m) in self.cyl.iter().enumerate() {
-            for k in EventKind::ALL {
+            for &k in kinds {
                 if m.next[k.index()] <= theta + tol {
                     v.push((c, k));
                 }

@@ -190,14 +190,18 @@ impl Engine {
                 (None, Port::zero(), S::zero())
             };
             // Valves.
-            if let Some(open_at) = m.iv_open_at {
-                let area = self.intake.effective_area(theta - open_at);
+            if let Some(since) =
+                self.valve_since_open(modes, m.iv_open_at, phi, self.angles.ivo, self.intake.duration, theta)
+            {
+                let area = self.intake.effective_area(since);
                 let (mdot, im_donor) = orifice_flow(area, &im.donor(), &mc.donor());
                 transfer(mdot, im_donor, &im, &mc, &mut p_im, &mut p_mc);
             }
             let b = self.branch_of[k];
-            if let Some(open_at) = m.ev_open_at {
-                let area = self.exhaust.effective_area(theta - open_at);
+            if let Some(since) =
+                self.valve_since_open(modes, m.ev_open_at, phi, self.angles.evo, self.exhaust.duration, theta)
+            {
+                let area = self.exhaust.effective_area(since);
                 let (mdot, mc_donor) = orifice_flow(area, &mc.donor(), &ex[b].donor());
                 transfer(mdot, mc_donor, &mc, &ex[b], &mut p_mc, &mut p_ex[b]);
             }
@@ -219,7 +223,17 @@ impl Engine {
 
             // Heat transfer to walls.
             let tw = &y[o + cyl::WALL..o + cyl::WALL + cyl::N_WALL];
-            let ht = self.cylinder_heat_transfer(m, &mc, pc.as_ref(), v_mc, mean_piston_speed, throat_speed, &comb);
+            let ht = self.cylinder_heat_transfer(
+                modes,
+                phi,
+                m,
+                &mc,
+                pc.as_ref(),
+                v_mc,
+                mean_piston_speed,
+                throat_speed,
+                &comb,
+            );
             let (h_mc, h_pc, radiating) = (ht.h_main, ht.h_pre, ht.radiation);
             let liner_area = (self.geom.displacement(phi) + self.liner_land) * (PI * self.geom.bore);
             let q_head = self.wall_heat(h_mc, c(self.head_area), mc.t, tw[0], radiating);
@@ -317,6 +331,29 @@ impl Engine {
         {
             dy[i] = S::from(f64::NAN);
         }
+    }
+
+    /// Crank angle since the valve opened [rad], while it is open. With restarting valve
+    /// events the open state is the mode set at the event (`open_at`); otherwise it follows
+    /// the cylinder's crank angle φ directly (opening angle `open` in the 720° cycle).
+    pub fn valve_since_open<S: Scalar>(
+        &self,
+        modes: &Modes,
+        open_at: Option<f64>,
+        phi: S,
+        open: f64,
+        duration: f64,
+        theta: S,
+    ) -> Option<S> {
+        if modes.probe_valves_open {
+            return Some(phi * 0.0 + 0.5 * duration);
+        }
+        if modes.valve_events_restart {
+            return open_at.map(|a| theta - a);
+        }
+        let k = ((phi.re() - open) / (4.0 * PI)).floor();
+        let since = phi - open - 4.0 * PI * k;
+        (since.re() < duration).then_some(since)
     }
 
     /// Mass, burned-fuel and energy balance of one volume (physics.md §2.1–2.2):

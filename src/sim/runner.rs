@@ -140,6 +140,7 @@ struct Runner<'s> {
     progress: Option<indicatif::ProgressBar>,
     start_state: Option<StartState>,
     steady_seen: usize,
+    located_events: usize,
 }
 
 impl Runner<'_> {
@@ -265,9 +266,56 @@ impl Runner<'_> {
     }
 }
 
+impl Runner<'_> {
+    /// Valve events inside the accepted step (t0, t1], located on the interpolant (no
+    /// restart): Newton on θ(t) = θ_event, then the modes and the record are updated.
+    fn locate_valve_events(&mut self, t0: f64, t1: f64, interp: &mut dyn FnMut(f64) -> Vec<f64>, y1: &[f64]) {
+        let e = &self.sim.engine;
+        let (ci, wi) = (e.layout.crank + crank::THETA, e.layout.crank + crank::OMEGA);
+        let th1 = y1[ci];
+        let y0 = interp(t0);
+        let th0 = y0[ci];
+        loop {
+            let Some((k, kind, th_e)) = self.modes.borrow().next_valve_event() else { break };
+            if th_e > th1 {
+                break;
+            }
+            let mut t = if th1 > th0 { (t0 + (th_e - th0) / (th1 - th0) * (t1 - t0)).clamp(t0, t1) } else { t1 };
+            let mut y = interp(t);
+            for _ in 0..6 {
+                let dt = (th_e - y[ci]) / y[wi].max(1e-3);
+                t = (t + dt).clamp(t0, t1);
+                y = interp(t);
+                if dt.abs() < 1e-14 {
+                    break;
+                }
+            }
+            let located = y[ci];
+            let scheduled = self.modes.borrow_mut().fire(e, k, kind, th_e, &mut y);
+            if kind == EventKind::Ivc {
+                self.rec.on_ivc(e, k, &y);
+            }
+            self.located_events += 1;
+            if self.phase == Phase::Transient {
+                self.transient_events += 1;
+            }
+            self.event_log.push(EventRecord {
+                cylinder: k,
+                kind,
+                scheduled,
+                located,
+                transient: self.phase == Phase::Transient,
+            });
+        }
+    }
+}
+
 impl Driver for Runner<'_> {
     fn observe(&mut self, t0: f64, t1: f64, interp: &mut dyn FnMut(f64) -> Vec<f64>) -> Result<(), SimError> {
         let y1 = interp(t1);
+        if !self.modes.borrow().valve_events_restart {
+            self.locate_valve_events(t0, t1, interp, &y1);
+        }
         let n_before = self.rec.cycles.len();
         self.rec.observe(&self.sim.engine, t0, t1, interp, &y1);
         // Guard the physical domain after each accepted step, naming the state.
@@ -483,6 +531,7 @@ pub fn run(sim: &Simulation, transient: bool) -> RunResult {
         progress: progress_bar(sim),
         start_state: None,
         steady_seen: 0,
+        located_events: 0,
     };
     // Start from a given state (a study's common start): straight into the transient.
     let (t0, y0) = match &sim.start {
@@ -502,7 +551,9 @@ pub fn run(sim: &Simulation, transient: bool) -> RunResult {
         }
         _ => (t0, y0),
     };
-    let (stats, res) = integrate(e, &sim.env, &modes, t0, &y0, &sim.solver, &mut runner);
+    modes.borrow_mut().valve_events_restart = sim.solver.valve_events == crate::solver::ValveEvents::Restart;
+    let (mut stats, res) = integrate(e, &sim.env, &modes, t0, &y0, &sim.solver, &mut runner);
+    stats.events += runner.located_events;
     if let Some(pb) = &runner.progress {
         pb.finish_and_clear();
     }

@@ -451,20 +451,36 @@ pub fn scaling_study(
         }
     }
     std::fs::create_dir_all(out).map_err(|e| io(out, e))?;
-    let mut csv = String::from("cylinders,states,linear_algebra,cycles,wall_per_cycle_s,wall_per_cycle_per_cylinder_s,steps_per_cycle\n");
+    let mut csv = String::from(
+        "cylinders,states,linear_algebra,cycles,wall_per_cycle_s,wall_per_cycle_per_cylinder_s,steps_per_cycle\n",
+    );
     let mut text = String::from("cyl states  la      s/cycle   s/cycle/cyl  steps/cycle\n");
     for r in &rows_out {
         csv.push_str(&format!(
             "{},{},{},{},{},{},{}\n",
-            r.cylinders, r.states, r.linear_algebra, r.cycles, r.wall_per_cycle_s, r.wall_per_cycle_per_cylinder_s, r.steps_per_cycle
+            r.cylinders,
+            r.states,
+            r.linear_algebra,
+            r.cycles,
+            r.wall_per_cycle_s,
+            r.wall_per_cycle_per_cylinder_s,
+            r.steps_per_cycle
         ));
         text.push_str(&format!(
             "{:>3} {:>6}  {:<6} {:>9.4} {:>12.5} {:>12.0}\n",
-            r.cylinders, r.states, r.linear_algebra, r.wall_per_cycle_s, r.wall_per_cycle_per_cylinder_s, r.steps_per_cycle
+            r.cylinders,
+            r.states,
+            r.linear_algebra,
+            r.wall_per_cycle_s,
+            r.wall_per_cycle_per_cylinder_s,
+            r.steps_per_cycle
         ));
     }
     let per_cyl = |n: usize| {
-        rows_out.iter().find(|r| r.cylinders == n && r.linear_algebra == "sparse").map(|r| r.wall_per_cycle_per_cylinder_s)
+        rows_out
+            .iter()
+            .find(|r| r.cylinders == n && r.linear_algebra == "sparse")
+            .map(|r| r.wall_per_cycle_per_cylinder_s)
     };
     let ratio = match (per_cyl(6), per_cyl(16)) {
         (Some(a), Some(b)) => Some(b / a),

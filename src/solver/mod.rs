@@ -81,9 +81,22 @@ pub enum Independent {
     CrankAngle,
 }
 
+/// How valve events are handled.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ValveEvents {
+    /// Each valve event stops and restarts the solver (valve open state as a mode).
+    Restart,
+    /// Valve events are located on the interpolant without a restart (the valve areas follow
+    /// the crank angle; the sin² lift keeps the right-hand side C¹ there). Injection events
+    /// still restart the solver.
+    Located,
+}
+
 /// Solver settings.
 #[derive(Clone, Debug)]
 pub struct SolverOptions {
+    /// Valve-event handling.
+    pub valve_events: ValveEvents,
     /// Independent variable.
     pub independent: Independent,
     /// Method.
@@ -101,6 +114,7 @@ pub struct SolverOptions {
 impl Default for SolverOptions {
     fn default() -> Self {
         Self {
+            valve_events: ValveEvents::Restart,
             independent: Independent::Time,
             method: Method::Bdf,
             linear_algebra: LinearAlgebra::Sparse,
