@@ -69,6 +69,11 @@ fn bdf_error_falls_monotonically_with_rtol_and_rk4_with_the_step() {
         assert_eq!(r.transient_events, reference.transient_events, "{}", r.label);
     }
     assert!(monotone(&table, Method::Bdf, 1e-6), "BDF error not monotone in rtol");
+    let svg = std::env::temp_dir().join(format!("dieselsim_wp_{}.svg", std::process::id()));
+    dieselsim::sim::plot::work_precision_svg(&table, true, &svg).expect("plot");
+    let text = std::fs::read_to_string(&svg).expect("svg written");
+    assert!(text.starts_with("<svg") && text.contains("bdf") && text.contains("rk4_fixed"));
+    let _ = std::fs::remove_file(&svg);
     assert!(monotone(&table, Method::Rk4Fixed, 1e-6), "RK4 error not monotone in the step");
     // Parallel equals serial.
     let serial = run_cases(&sim, &cases[..2], 1);

@@ -2,6 +2,7 @@
 //! transient, with per-cycle records, optional 1 °CA traces and conservation checks.
 
 pub mod output;
+pub mod plot;
 pub mod recorder;
 pub mod reference;
 mod runner;

@@ -295,6 +295,10 @@ pub fn tolerance_study(
     });
     let p = out.join("study.json");
     std::fs::write(&p, serde_json::to_string_pretty(&json).unwrap_or_default()).map_err(|e| io(&p, e))?;
+    for (wall, name) in [(true, "work_precision_wall.svg"), (false, "work_precision_rhs.svg")] {
+        let p = out.join(name);
+        super::plot::work_precision_svg(&table, wall, &p).map_err(|e| io(&p, std::io::Error::other(e)))?;
+    }
     let mut text = String::from(
         "label                      err_speed_rpm  err_pmax_bar  err_p_cyl_bar  events  steps     rhs      wall_s\n",
     );
