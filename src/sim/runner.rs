@@ -267,6 +267,15 @@ impl Runner<'_> {
 }
 
 impl Runner<'_> {
+    /// Record a handled event (and count it if the transient is running).
+    fn log_event(&mut self, cylinder: usize, kind: EventKind, scheduled: f64, located: f64) {
+        let transient = self.phase == Phase::Transient;
+        if transient {
+            self.transient_events += 1;
+        }
+        self.event_log.push(EventRecord { cylinder, kind, scheduled, located, transient });
+    }
+
     /// Valve events inside the accepted step (t0, t1], located on the interpolant (no
     /// restart): Newton on θ(t) = θ_event, then the modes and the record are updated.
     fn locate_valve_events(&mut self, t0: f64, t1: f64, interp: &mut dyn FnMut(f64) -> Vec<f64>, y1: &[f64]) {
@@ -296,16 +305,7 @@ impl Runner<'_> {
                 self.rec.on_ivc(e, k, &y);
             }
             self.located_events += 1;
-            if self.phase == Phase::Transient {
-                self.transient_events += 1;
-            }
-            self.event_log.push(EventRecord {
-                cylinder: k,
-                kind,
-                scheduled,
-                located,
-                transient: self.phase == Phase::Transient,
-            });
+            self.log_event(k, kind, scheduled, located);
         }
     }
 }
@@ -378,32 +378,7 @@ impl Driver for Runner<'_> {
             if kind == EventKind::Ivc {
                 self.rec.on_ivc(e, k, y);
             }
-            if std::env::var_os("DIESELSIM_DEBUG").is_some() && k == 0 {
-                let o = e.layout.cyl[0];
-                let g = e.gas_state(&y[o..], e.main_volume(0, th));
-                eprintln!(
-                    "t {t:.5} th {:.1} {:?} inj {:.2} prep {:.2} burn {:.2} ign {:.3} T {:.0} p {:.2} fuel {:.2}mg",
-                    to_deg(th),
-                    kind,
-                    y[o + cyl::F_INJ] * 1e6,
-                    y[o + cyl::F_PREP] * 1e6,
-                    y[o + cyl::F_BURN] * 1e6,
-                    y[o + cyl::IGN],
-                    g.t,
-                    g.p * 1e-5,
-                    modes.cyl[0].fuel_cycle * 1e6
-                );
-            }
-            if self.phase == Phase::Transient {
-                self.transient_events += 1;
-            }
-            self.event_log.push(EventRecord {
-                cylinder: k,
-                kind,
-                scheduled,
-                located: th,
-                transient: self.phase == Phase::Transient,
-            });
+            self.log_event(k, kind, scheduled, th);
         }
         drop(modes);
         self.last_y = y.to_vec();

@@ -241,11 +241,6 @@ where
         }
         th_prev = th_end;
     };
-    let s = solver.get_statistics();
-    stats.steps = s.number_of_steps;
-    stats.rejected_steps = s.number_of_error_test_failures;
-    stats.lu_factorizations = s.number_of_linear_solver_setups;
-    stats.nonlinear_iterations = s.number_of_nonlinear_solver_iterations;
-    stats.nonlinear_failures = s.number_of_nonlinear_solver_fails;
+    stats.record(solver.get_statistics());
     result
 }

@@ -156,6 +156,17 @@ pub struct SolverStats {
     pub wall_time_s: f64,
 }
 
+impl SolverStats {
+    /// Copy diffsol's step statistics.
+    pub(crate) fn record(&mut self, s: &diffsol::ode_solver::OdeSolverStatistics) {
+        self.steps = s.number_of_steps;
+        self.rejected_steps = s.number_of_error_test_failures;
+        self.lu_factorizations = s.number_of_linear_solver_setups;
+        self.nonlinear_iterations = s.number_of_nonlinear_solver_iterations;
+        self.nonlinear_failures = s.number_of_nonlinear_solver_fails;
+    }
+}
+
 /// What the drive loop asks of the simulation.
 pub trait Driver {
     /// An accepted step from `t0` to `t1`; `interp(t)` gives y(t) for t in [t0, t1].
@@ -382,12 +393,7 @@ where
             }
         }
     };
-    let s = solver.get_statistics();
-    stats.steps = s.number_of_steps;
-    stats.rejected_steps = s.number_of_error_test_failures;
-    stats.lu_factorizations = s.number_of_linear_solver_setups;
-    stats.nonlinear_iterations = s.number_of_nonlinear_solver_iterations;
-    stats.nonlinear_failures = s.number_of_nonlinear_solver_fails;
+    stats.record(solver.get_statistics());
     result
 }
 
