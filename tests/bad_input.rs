@@ -136,3 +136,20 @@ fn unknown_oil_grade_and_bad_scenario_fields_are_named() {
     let err = dieselsim::sim::Simulation::new(&m, &sc, Some(&common::repo_file("models"))).expect_err("bad grade");
     assert!(err.to_string().contains("oil.grade") && err.to_string().contains("SAE 99"), "{err}");
 }
+
+#[test]
+fn every_shipped_scenario_and_model_is_valid() {
+    let m = config::load_model(&common::repo_file("models/mwm_tbrhs518s.json")).expect("model valid");
+    let dir = common::repo_file("scenarios");
+    let mut n = 0;
+    for entry in std::fs::read_dir(&dir).expect("scenarios folder") {
+        let p = entry.expect("entry").path();
+        if p.extension().is_some_and(|e| e == "json") {
+            let s = config::load_scenario(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+            dieselsim::sim::Simulation::new(&m, &s, Some(&common::repo_file("models")))
+                .unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+            n += 1;
+        }
+    }
+    assert!(n >= 4, "only {n} scenarios found");
+}
