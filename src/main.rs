@@ -112,6 +112,22 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
     },
+    /// Run the 1998 paper's steady targets and transients and tabulate model against paper
+    /// (validation.json, validation.md).
+    Validate {
+        /// Engine model file (default: models/mwm_tbrhs518s.json).
+        #[arg(long, default_value = "models/mwm_tbrhs518s.json")]
+        model: PathBuf,
+        /// Folder with the paper's scenario files.
+        #[arg(long, default_value = "scenarios")]
+        scenarios: PathBuf,
+        /// Threads for the independent runs.
+        #[arg(long, default_value_t = 2)]
+        threads: usize,
+        /// Output folder.
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// Find the periodic steady operating point at a speed and load.
     Steady {
         /// Engine model file (default: the embedded MWM TbRHS 518S).
@@ -297,6 +313,14 @@ fn run(cli: Cli) -> Result<ExitCode, String> {
             dieselsim::sim::reference::write(&out, &sim, &rep).map_err(|e| e.to_string())?;
             println!("{}", serde_json::to_string_pretty(&rep.max_estimate).unwrap_or_default());
             println!("wrote {}", out.display());
+            Ok(ExitCode::SUCCESS)
+        }
+        Command::Validate { model, scenarios, threads, out } => {
+            let (m, s, dir) = load_inputs(&Some(model), &Some(scenarios.join("load_10_75_1180rpm.json")))
+                .map_err(|e| e.to_string())?;
+            let md = dieselsim::sim::validate::validate(&m, &s, dir.as_deref(), &scenarios, threads, &out)
+                .map_err(|e| e.to_string())?;
+            println!("{md}");
             Ok(ExitCode::SUCCESS)
         }
         Command::Study { kind, model, scenario, duration_s, methods, threads, out } => {

@@ -7,6 +7,7 @@ pub mod recorder;
 pub mod reference;
 mod runner;
 pub mod study;
+pub mod validate;
 
 pub use recorder::{CycleRecord, TraceRow};
 pub use runner::{EventRecord, RunResult, StartState, SteadyReport};

@@ -1,0 +1,210 @@
+//! `dieselsim validate`: the 1998 paper's steady targets and transients, run on the model
+//! and tabulated against the paper's values (quantity, paper value, model value, error,
+//! tolerance, calibrated or predicted). The tolerances are those of the validation issue.
+
+use super::Simulation;
+use super::runner::RunResult;
+use crate::config::{ModelConfig, ScenarioConfig};
+use crate::error::SimError;
+use rayon::prelude::*;
+use serde::Serialize;
+use std::path::Path;
+
+/// One row of the validation table.
+#[derive(Clone, Debug, Serialize)]
+pub struct ValidationRow {
+    /// What is compared.
+    pub quantity: String,
+    /// The paper's value (or the centre of its band).
+    pub paper: f64,
+    /// The model's value.
+    pub model: f64,
+    /// model − paper.
+    pub error: f64,
+    /// Allowed |error| (absolute, in the quantity's unit).
+    pub tolerance: f64,
+    /// Whether |error| ≤ tolerance.
+    pub within: bool,
+    /// `calibrated` (a target the model was set to) or `predicted`.
+    pub kind: &'static str,
+}
+
+fn row(quantity: &str, paper: f64, model: f64, tolerance: f64, kind: &'static str) -> ValidationRow {
+    let error = model - paper;
+    ValidationRow { quantity: quantity.into(), paper, model, error, tolerance, within: error.abs() <= tolerance, kind }
+}
+
+fn cycles_to(r: &RunResult, pred: impl Fn(&super::CycleRecord) -> bool) -> f64 {
+    r.cycles.iter().position(pred).map(|i| i as f64).unwrap_or(f64::NAN)
+}
+
+fn droop_rpm(r: &RunResult) -> f64 {
+    let s0 = r.steady.as_ref().map(|s| s.speed_rpm).unwrap_or(f64::NAN);
+    s0 - r.cycles.last().map(|c| c.speed_rpm).unwrap_or(f64::NAN)
+}
+
+fn max_droop_rpm(r: &RunResult) -> f64 {
+    let s0 = r.steady.as_ref().map(|s| s.speed_rpm).unwrap_or(f64::NAN);
+    s0 - r.cycles.iter().map(|c| c.speed_rpm).fold(f64::INFINITY, f64::min)
+}
+
+/// Cycle at which the boost has risen by 10 % of its total change.
+fn boost_delay_cycles(r: &RunResult) -> f64 {
+    let (Some(first), Some(last)) = (r.cycles.first(), r.cycles.last()) else { return f64::NAN };
+    let target = first.boost_bar + 0.1 * (last.boost_bar - first.boost_bar);
+    cycles_to(r, |c| c.boost_bar >= target)
+}
+
+/// Run the validation set on `threads` threads and write `validation.json` and
+/// `validation.md` into `out`. Returns the Markdown table.
+pub fn validate(
+    model: &ModelConfig,
+    default_scenario: &ScenarioConfig,
+    model_dir: Option<&Path>,
+    scenarios_dir: &Path,
+    threads: usize,
+    out: &Path,
+) -> Result<String, SimError> {
+    let load = |name: &str| crate::config::load_scenario(&scenarios_dir.join(name));
+    let mut sims: Vec<(String, Simulation)> = Vec::new();
+    let mut add = |label: &str, m: &ModelConfig, s: ScenarioConfig| -> Result<(), SimError> {
+        let mut sim = Simulation::new(m, &s, model_dir)?;
+        sim.progress = false;
+        sims.push((label.to_string(), sim));
+        Ok(())
+    };
+    for (speed, load_pct) in [(1250.0, 100.0), (1500.0, 100.0)] {
+        let mut s = default_scenario.clone();
+        s.initial.speed_rpm = speed;
+        s.initial.load_pct = load_pct;
+        add(&format!("steady {speed} {load_pct}"), model, s)?;
+    }
+    add("10-50", model, load("load_10_50_1180rpm.json")?)?;
+    add("10-95", model, load("load_10_95_1380rpm.json")?)?;
+    add("speed", model, load("speed_1000_1350_3pct.json")?)?;
+    for oil in ["", "_sae30_60c", "_sae30_40c", "_sae30_30c", "_sae50_30c"] {
+        add(&format!("oil{oil}"), model, load(&format!("load_10_75_1180rpm{oil}.json"))?)?;
+    }
+    let mut mean = model.clone();
+    mean.friction.model = "mean_fmep".into();
+    add("mean_fmep", &mean, load("load_10_75_1180rpm.json")?)?;
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads.max(1)).build().ok();
+    let run = |(label, sim): (String, Simulation)| {
+        let steady = label.starts_with("steady");
+        (label, if steady { sim.steady_only() } else { sim.run() })
+    };
+    let results: Vec<(String, RunResult)> = match pool {
+        Some(p) => p.install(|| sims.into_par_iter().map(run).collect()),
+        None => sims.into_iter().map(run).collect(),
+    };
+    let get = |l: &str| results.iter().find(|(k, _)| k == l).map(|(_, r)| r);
+    let mut rows = Vec::new();
+    if let Some(r) = get("steady 1250 100").and_then(|r| r.steady.as_ref()) {
+        rows.push(row(
+            "full-load torque at 1250 rpm [N m]",
+            1520.0,
+            r.net_torque_nm.min(r.torque_nm),
+            0.05 * 1520.0,
+            "calibrated",
+        ));
+        rows.push(row("full-load bsfc at 1250 rpm [g/kWh] (band 200–230)", 215.0, r.bsfc_g_kwh, 15.0, "predicted"));
+        rows.push(row("full-load boost at 1250 rpm [bar abs] (1.6–1.7)", 1.65, r.boost_bar, 0.05, "calibrated"));
+        rows.push(row(
+            "full-load turbocharger speed at 1250 rpm [krpm] (40–45)",
+            42.5,
+            r.tc_speed_rpm / 1e3,
+            2.5,
+            "calibrated",
+        ));
+    }
+    if let Some(r) = get("steady 1500 100").and_then(|r| r.steady.as_ref()) {
+        rows.push(row("full-load power at 1500 rpm [kW]", 236.0, r.power_kw, 0.05 * 236.0, "predicted"));
+    }
+    if let Some(r) = get("10-50") {
+        rows.push(row("10→50 % at 1180 rpm: final speed droop [rpm]", 25.0, droop_rpm(r), 5.0, "predicted"));
+        rows.push(row("10→50 %: boost response delay [cycles]", 12.0, boost_delay_cycles(r), 3.0, "predicted"));
+        let pm: Vec<f64> =
+            r.cycles.iter().skip(30).take(21).map(|c| c.pmax_bar.iter().copied().fold(0.0, f64::max)).collect();
+        let mean_pm = pm.iter().sum::<f64>() / pm.len().max(1) as f64;
+        rows.push(row("10→50 %: max pressure, cycles 30–50 [bar] (60–65)", 62.5, mean_pm, 6.25, "predicted"));
+    }
+    if let Some(r) = get("10-95") {
+        rows.push(row(
+            "10→95 % at 1380 rpm: cycles to full rack",
+            50.0,
+            cycles_to(r, |c| c.rack_pct >= 99.0),
+            3.0,
+            "predicted",
+        ));
+        let smoke = r.cycles.iter().map(|c| c.smoke_bsn).fold(0.0, f64::max);
+        rows.push(row("10→95 %: peak smoke [BSN] (just above 1.5)", 1.55, smoke, 0.5, "predicted"));
+    }
+    if let Some(r) = get("speed") {
+        rows.push(row(
+            "1000→1350 rpm at 3 %: cycles to full rack",
+            5.0,
+            cycles_to(r, |c| c.rack_pct >= 99.0),
+            3.0,
+            "predicted",
+        ));
+        let pm = r.cycles.last().map(|c| c.pmax_bar.iter().copied().fold(0.0, f64::max)).unwrap_or(f64::NAN);
+        rows.push(row("1000→1350 rpm: final max pressure [bar]", 50.0, pm, 5.0, "predicted"));
+    }
+    let droops: Vec<f64> = ["oil", "oil_sae30_60c", "oil_sae30_40c", "oil_sae30_30c"]
+        .iter()
+        .filter_map(|l| get(l).map(max_droop_rpm))
+        .collect();
+    let increasing = droops.len() == 4 && droops.windows(2).all(|w| w[1] > w[0]);
+    if let (Some(nom), Some(cold)) = (get("oil"), get("oil_sae50_30c")) {
+        rows.push(row(
+            "oil: droop ratio SAE 50 at 30 °C / SAE 30 at 90 °C (reported)",
+            f64::NAN,
+            max_droop_rpm(cold) / max_droop_rpm(nom),
+            f64::INFINITY,
+            "predicted",
+        ));
+    }
+    if let (Some(inst), Some(mean)) = (get("oil"), get("mean_fmep")) {
+        let d = 100.0 * (max_droop_rpm(mean) - max_droop_rpm(inst)) / max_droop_rpm(inst);
+        rows.push(row(
+            "mean-fmep vs instantaneous friction: droop difference [%] (up to −12)",
+            -12.0,
+            d,
+            12.0,
+            "predicted",
+        ));
+    }
+    let failures: Vec<String> =
+        results.iter().filter_map(|(l, r)| r.error.as_ref().map(|e| format!("{l}: {e}"))).collect();
+    let mut md = String::from(
+        "| quantity | paper | model | error | tolerance | within | kind |\n|---|---|---|---|---|---|---|\n",
+    );
+    for r in &rows {
+        md.push_str(&format!(
+            "| {} | {:.3} | {:.3} | {:.3} | {:.3} | {} | {} |\n",
+            r.quantity,
+            r.paper,
+            r.model,
+            r.error,
+            r.tolerance,
+            if r.within { "yes" } else { "no" },
+            r.kind
+        ));
+    }
+    md.push_str(&format!(
+        "\nSAE 30 droop at 90/60/40/30 °C: {:?} rpm — strictly increasing as the oil gets colder: {increasing}\n",
+        droops.iter().map(|d| (d * 100.0).round() / 100.0).collect::<Vec<_>>()
+    ));
+    for f in &failures {
+        md.push_str(&format!("\nrun failed: {f}\n"));
+    }
+    std::fs::create_dir_all(out).map_err(|e| SimError::Io { path: out.display().to_string(), source: e })?;
+    let j = serde_json::json!({ "rows": rows, "oil_droops_rpm": droops, "oil_droop_increasing": increasing, "failures": failures });
+    for (name, text) in
+        [("validation.json", serde_json::to_string_pretty(&j).unwrap_or_default()), ("validation.md", md.clone())]
+    {
+        let p = out.join(name);
+        std::fs::write(&p, text).map_err(|e| SimError::Io { path: p.display().to_string(), source: e })?;
+    }
+    Ok(md)
+}
