@@ -5,6 +5,7 @@ use super::Schedule;
 use super::layout::Layout;
 use crate::config::model::{ModelConfig, WallCfg};
 use crate::error::{ConfigError, Issue};
+use crate::physics::combustion::{IgnitionDelay, IgnitionDelayCorrelation, WatsonWiebe, WhitehouseWay};
 use crate::physics::friction::{RezekaHenein, RingFrictionModel, StribeckRing, TransientFriction};
 use crate::physics::heat_transfer::{Annand, WallParams, Woschni};
 use crate::physics::kinematics::CrankGeometry;
@@ -213,16 +214,12 @@ pub struct Engine {
     pub pump_fuel: Vec<Vec<f64>>,
     /// Combustion law.
     pub combustion: CombustionModel,
-    /// Whitehouse–Way constants (k_prep, x, m, k_react, act).
-    pub ww: crate::config::model::WhitehouseWayCfg,
-    /// Watson constants.
-    pub watson: crate::config::model::WatsonCfg,
-    /// Ignition-delay correlation name.
-    pub ign_correlation: String,
-    /// Cetane number.
-    pub cetane: f64,
-    /// Ignition-delay multiplier.
-    pub ign_multiplier: f64,
+    /// Whitehouse–Way law.
+    pub ww: WhitehouseWay,
+    /// Watson double-Wiebe law.
+    pub watson: WatsonWiebe,
+    /// Ignition-delay correlation.
+    pub ignition: IgnitionDelay,
     /// Heat-transfer correlation.
     pub heat_model: HeatModel,
     /// Heat transfer: Annand constants.
@@ -306,6 +303,29 @@ fn map_text(model_dir: Option<&Path>, rel: &str, path: &str) -> Result<String, C
                 issues: vec![Issue { path: path.into(), message: format!("\"{rel}\" is not an embedded map") }],
             }),
         },
+    }
+}
+
+/// The ignition-delay correlation named in the model.
+fn ignition_delay(c: &crate::config::model::IgnitionDelayCfg) -> IgnitionDelay {
+    let correlation = match c.correlation.as_str() {
+        "wolfer" => IgnitionDelayCorrelation::Wolfer,
+        "watson" => IgnitionDelayCorrelation::Watson,
+        "assanis" => IgnitionDelayCorrelation::Assanis,
+        _ => IgnitionDelayCorrelation::HardenbergHase,
+    };
+    IgnitionDelay { correlation, cetane_number: c.cetane_number, multiplier: c.multiplier }
+}
+
+/// The Whitehouse–Way law with the model's constants.
+fn whitehouse_way(c: &crate::config::model::WhitehouseWayCfg) -> WhitehouseWay {
+    WhitehouseWay {
+        k_prep: c.k_prep,
+        x_exp: c.x_exp,
+        m_o2_exp: c.o2_exp,
+        k_react: c.k_react,
+        act_temp_k: c.act_temp_k,
+        ..WhitehouseWay::default()
     }
 }
 
@@ -498,11 +518,15 @@ impl Engine {
             pump_omega: m.pump.speed_rpm.iter().map(|&r| rpm_to_rad_s(r)).collect(),
             pump_fuel,
             combustion,
-            ww: m.combustion.whitehouse_way.clone(),
-            watson: m.combustion.watson.clone(),
-            ign_correlation: m.combustion.ignition_delay.correlation.clone(),
-            cetane: m.combustion.ignition_delay.cetane_number,
-            ign_multiplier: m.combustion.ignition_delay.multiplier,
+            ww: whitehouse_way(&m.combustion.whitehouse_way),
+            watson: WatsonWiebe {
+                a: m.combustion.watson.a,
+                b: m.combustion.watson.b,
+                c: m.combustion.watson.c,
+                duration_deg: m.combustion.watson.duration_deg,
+                ..WatsonWiebe::default()
+            },
+            ignition: ignition_delay(&m.combustion.ignition_delay),
             heat_model,
             annand,
             mech,

@@ -12,9 +12,7 @@ use super::build::{CombustionModel, Engine};
 use super::events::CylModes;
 use super::layout::cyl;
 use super::rhs::Gas;
-use crate::physics::combustion::{
-    IgnitionDelay, IgnitionDelayCorrelation, WatsonWiebe, WhitehouseWay, oxygen_partial_pressure,
-};
+use crate::physics::combustion::oxygen_partial_pressure;
 use crate::physics::soft_clamp;
 use crate::scalar::{Scalar, smoothstep};
 
@@ -39,29 +37,6 @@ pub struct CombustionRates<S> {
 const IGN_GATE: f64 = 0.02;
 
 impl Engine {
-    /// The ignition-delay model of this engine.
-    pub fn ignition_delay(&self) -> IgnitionDelay {
-        let correlation = match self.ign_correlation.as_str() {
-            "wolfer" => IgnitionDelayCorrelation::Wolfer,
-            "watson" => IgnitionDelayCorrelation::Watson,
-            "assanis" => IgnitionDelayCorrelation::Assanis,
-            _ => IgnitionDelayCorrelation::HardenbergHase,
-        };
-        IgnitionDelay { correlation, cetane_number: self.cetane, multiplier: self.ign_multiplier }
-    }
-
-    /// Whitehouse–Way constants of this engine.
-    pub fn whitehouse_way(&self) -> WhitehouseWay {
-        WhitehouseWay {
-            k_prep: self.ww.k_prep,
-            x_exp: self.ww.x_exp,
-            m_o2_exp: self.ww.o2_exp,
-            k_react: self.ww.k_react,
-            act_temp_k: self.ww.act_temp_k,
-            ..WhitehouseWay::default()
-        }
-    }
-
     /// O2 partial pressure of a gas [Pa].
     fn p_o2<S: Scalar>(&self, g: &Gas<S>) -> S {
         let y = self.gas.mass_fractions(g.x);
@@ -86,7 +61,7 @@ impl Engine {
         // Livengood–Wu integral from SOI, at the injection zone's p and T; it stops a little
         // past 1 so it stays bounded until the next SOI resets it.
         let ign_rate = if m.ign_active {
-            let rate = self.ignition_delay().livengood_wu_rate(zone.p, zone.t, phi_zone, mean_piston_speed, omega);
+            let rate = self.ignition.livengood_wu_rate(zone.p, zone.t, phi_zone, mean_piston_speed, omega);
             rate * (S::one() - smoothstep((ign - 1.1) / 0.1))
         } else {
             S::zero()
@@ -106,7 +81,7 @@ impl Engine {
         let burned = yc[cyl::F_BURN];
         match self.combustion {
             CombustionModel::WhitehouseWay => {
-                let ww = self.whitehouse_way();
+                let ww = &self.ww;
                 let m_i = injected - m.inj_at_soi;
                 let m_u = injected - prepared;
                 let m_pu = prepared - burned;
@@ -124,17 +99,11 @@ impl Engine {
             CombustionModel::Watson => {
                 // Crank angle since ignition drives τ; the delay is the angle from SOI to
                 // ignition (θ − θ_SOI − angle since ignition) over ω.
-                let ww = WatsonWiebe {
-                    a: self.watson.a,
-                    b: self.watson.b,
-                    c: self.watson.c,
-                    duration_deg: self.watson.duration_deg,
-                    ..WatsonWiebe::default()
-                };
+                let ww = &self.watson;
                 let angle = yc[cyl::BURN_ANGLE];
                 let dur = ww.duration_deg.to_radians();
                 let tau = angle / dur;
-                let tau_id = self.ignition_delay().tau_s(zone.p, zone.t, phi_zone, mean_piston_speed, omega);
+                let tau_id = self.ignition.tau_s(zone.p, zone.t, phi_zone, mean_piston_speed, omega);
                 let shape = ww.shape(phi_zone, tau_id, omega);
                 let frac_rate = crate::physics::combustion::burn_rate_fraction(tau, &shape) * omega / dur;
                 let burn = frac_rate * m.fuel_cycle * gate;

@@ -28,8 +28,10 @@ pub fn integrate_fixed_step(
     let h = step_deg.to_radians();
     let mut stats = SolverStats { method: format!("rk4_fixed_{step_deg}deg"), ..Default::default() };
     // θ-form state: the crank slot holds the time.
+    let buf = RefCell::new(vec![0.0; n]);
     let f = |theta: f64, x: &[f64], out: &mut [f64], evals: &mut usize| {
-        let mut y = x.to_vec();
+        let mut y = buf.borrow_mut();
+        y.copy_from_slice(x);
         y[ti] = theta;
         engine.rhs(env, &modes.borrow(), x[ti], &y, out);
         let w = y[wi];
