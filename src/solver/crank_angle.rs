@@ -45,15 +45,7 @@ pub fn integrate_crank_angle(
     let non_finite = Cell::new(None::<usize>);
     let time_stop = Cell::new(f64::INFINITY);
     let rhs = |x: &[f64], _p: &[f64], th: f64, dy: &mut [f64]| {
-        let mut y = buf.borrow_mut();
-        y.copy_from_slice(x);
-        y[ti] = th;
-        engine.rhs(env, &modes.borrow(), x[ti], &y, dy);
-        let w = y[wi];
-        for d in dy.iter_mut() {
-            *d /= w;
-        }
-        dy[ti] = 1.0 / w;
+        theta_form_rhs(engine, env, &modes.borrow(), th, x, &mut buf.borrow_mut(), dy);
         if non_finite.get().is_none()
             && let Some(i) = dy.iter().position(|v| !v.is_finite())
         {
@@ -114,6 +106,29 @@ pub fn integrate_crank_angle(
 
 /// The right-hand side in closure form: (x, p, θ, dx/dθ).
 type RhsFn<'f> = dyn Fn(&[f64], &[f64], f64, &mut [f64]) + 'f;
+
+/// The right-hand side in crank-angle form at crank angle θ [rad]: dx/dθ = f(t, y)/ω with
+/// dt/dθ = 1/ω in the crank slot, where `x` holds the time t in that slot. `buf` is scratch
+/// of the state's length. Shared by the BDF crank-angle drive and the fixed-step scheme.
+pub fn theta_form_rhs(
+    engine: &Engine,
+    env: &Environment,
+    modes: &Modes,
+    theta: f64,
+    x: &[f64],
+    buf: &mut [f64],
+    out: &mut [f64],
+) {
+    let ti = engine.layout.crank;
+    buf.copy_from_slice(x);
+    buf[ti] = theta;
+    engine.rhs(env, modes, x[ti], buf, out);
+    let w = buf[ti + 1];
+    for d in out.iter_mut() {
+        *d /= w;
+    }
+    out[ti] = 1.0 / w;
+}
 
 /// θ-layout state x (time in the crank slot) at crank angle θ → time-layout y.
 fn to_time_layout(x: &[f64], theta: f64, ti: usize) -> Vec<f64> {

@@ -24,21 +24,12 @@ pub fn integrate_fixed_step(
     let start = Instant::now();
     let n = y0.len();
     let ti = engine.layout.crank;
-    let wi = ti + 1;
     let h = step_deg.to_radians();
     let mut stats = SolverStats { method: format!("rk4_fixed_{step_deg}deg"), ..Default::default() };
     // θ-form state: the crank slot holds the time.
     let buf = RefCell::new(vec![0.0; n]);
     let f = |theta: f64, x: &[f64], out: &mut [f64], evals: &mut usize| {
-        let mut y = buf.borrow_mut();
-        y.copy_from_slice(x);
-        y[ti] = theta;
-        engine.rhs(env, &modes.borrow(), x[ti], &y, out);
-        let w = y[wi];
-        for d in out.iter_mut() {
-            *d /= w;
-        }
-        out[ti] = 1.0 / w;
+        super::crank_angle::theta_form_rhs(engine, env, &modes.borrow(), theta, x, &mut buf.borrow_mut(), out);
         *evals += 1;
     };
     let theta0 = y0[ti];
