@@ -16,6 +16,7 @@
 //!   events, and the generic right-hand side.
 //! * [`solver`]: the only module that knows diffsol.
 //! * [`sim`]: steady-state search, transient, recording, outputs.
+//! * [`fit`]: bounded Levenberg–Marquardt and information criteria (model diagnosis).
 //!
 //! ## Units
 //! SI inside (Pa, K, kg, m, s, rad, J, W); non-SI only at the edges, with the unit in the name
@@ -25,6 +26,7 @@
 pub mod config;
 pub mod engine;
 pub mod error;
+pub mod fit;
 pub mod physics;
 pub mod scalar;
 pub mod sim;
