@@ -18,6 +18,7 @@
 //! * [`sim`]: steady-state search, transient, recording, outputs.
 //! * [`fit`]: bounded Levenberg–Marquardt and information criteria (model diagnosis).
 //! * [`mechanisms`]: the catalogue of mechanisms the diagnosis can add, with bounds.
+//! * [`measured`]: the measured-data format; [`diagnose`]: synth, diagnosis, gain.
 //!
 //! ## Units
 //! SI inside (Pa, K, kg, m, s, rad, J, W); non-SI only at the edges, with the unit in the name
@@ -25,9 +26,11 @@
 #![warn(missing_docs)]
 
 pub mod config;
+pub mod diagnose;
 pub mod engine;
 pub mod error;
 pub mod fit;
+pub mod measured;
 pub mod mechanisms;
 pub mod physics;
 pub mod scalar;

@@ -128,6 +128,61 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
     },
+    /// List the mechanism catalogue: every effect `diagnose` can name, with its parameters,
+    /// units and bounds.
+    Mechanisms,
+    /// Test-bed-like data from a model variant: per-°CA channels with realistic sensor noise
+    /// and 12-bit quantisation. The files name the scenario and sensors, never the mechanism.
+    Synth {
+        /// Engine model file (default: the embedded MWM TbRHS 518S).
+        #[arg(long)]
+        model: Option<PathBuf>,
+        /// Scenario of the test.
+        #[arg(long)]
+        scenario: PathBuf,
+        /// Mechanism to switch on (repeatable); see `dieselsim mechanisms`.
+        #[arg(long)]
+        mechanism: Vec<String>,
+        /// Its parameters, KEY=VALUE or MECHANISM.KEY=VALUE (repeatable).
+        #[arg(long)]
+        param: Vec<String>,
+        /// `realistic` (default) or `none`.
+        #[arg(long, default_value = "realistic")]
+        noise: String,
+        /// Noise seed.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Cycle-to-cycle variation of the combustion pressure rise (relative σ, 0 = none).
+        #[arg(long, default_value_t = 0.0)]
+        ccv: f64,
+        #[command(flatten)]
+        solver: SolverArgs,
+        /// Output CSV (its sidecar is written beside it as OUT.json).
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Diagnose measured data: what the model gets wrong, the cause (from the mechanism
+    /// catalogue), the extended model and the gain on validation data.
+    Diagnose {
+        /// Engine model file (default: the embedded MWM TbRHS 518S).
+        #[arg(long)]
+        model: Option<PathBuf>,
+        /// Measured data CSV (with its OUT.csv.json sidecar).
+        #[arg(long)]
+        measured: PathBuf,
+        /// Data of another test of the same engine, for the gain (else the last 30 % of the
+        /// measured samples are held out).
+        #[arg(long)]
+        validate: Option<PathBuf>,
+        #[command(flatten)]
+        solver: SolverArgs,
+        /// Threads.
+        #[arg(long, default_value_t = 2)]
+        threads: usize,
+        /// Output folder: report.md, report.json, extended_model.json, figures.
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// Find the periodic steady operating point at a speed and load.
     Steady {
         /// Engine model file (default: the embedded MWM TbRHS 518S).
@@ -170,8 +225,8 @@ fn load_inputs(
     Ok((m, s, dir))
 }
 
-fn apply_solver(sim: &mut Simulation, a: &SolverArgs) -> Result<(), String> {
-    sim.solver.method = Method::from_name(&a.solver).ok_or_else(|| {
+fn set_solver(o: &mut dieselsim::solver::SolverOptions, a: &SolverArgs) -> Result<(), String> {
+    o.method = Method::from_name(&a.solver).ok_or_else(|| {
         format!("--solver: \"{}\" is not a method: expected bdf, tr_bdf2, esdirk34, tsit45 or rk4", a.solver)
     })?;
     if !(a.rtol > 0.0 && a.rtol < 1.0) {
@@ -180,9 +235,9 @@ fn apply_solver(sim: &mut Simulation, a: &SolverArgs) -> Result<(), String> {
     if !(a.atol > 0.0 && a.atol < 1.0) {
         return Err(format!("--atol: {} is out of range: expected 0 < atol < 1", a.atol));
     }
-    sim.solver.independent = match a.independent.as_str() {
+    o.independent = match a.independent.as_str() {
         "time" => dieselsim::solver::Independent::Time,
-        "crank_angle" if sim.solver.method == Method::Bdf => dieselsim::solver::Independent::CrankAngle,
+        "crank_angle" if o.method == Method::Bdf => dieselsim::solver::Independent::CrankAngle,
         other => {
             return Err(format!(
                 "--independent: \"{other}\" is not available with --solver {}: expected time, or crank_angle with bdf",
@@ -193,15 +248,26 @@ fn apply_solver(sim: &mut Simulation, a: &SolverArgs) -> Result<(), String> {
     if !(a.step_deg > 0.0 && a.step_deg <= 10.0) {
         return Err(format!("--step-deg: {} is out of range: expected 0 < step ≤ 10 °CA", a.step_deg));
     }
-    sim.solver.step_deg = a.step_deg;
-    sim.solver.valve_events = match a.valve_events.as_str() {
+    o.step_deg = a.step_deg;
+    o.valve_events = match a.valve_events.as_str() {
         "restart" => dieselsim::solver::ValveEvents::Restart,
         "located" => dieselsim::solver::ValveEvents::Located,
         other => return Err(format!("--valve-events: \"{other}\" is not an option: expected restart or located")),
     };
-    sim.solver.rtol = a.rtol;
-    sim.solver.atol = a.atol;
+    o.rtol = a.rtol;
+    o.atol = a.atol;
     Ok(())
+}
+
+/// Solver options from the command line, checked.
+fn solver_options(a: &SolverArgs) -> Result<dieselsim::solver::SolverOptions, String> {
+    let mut o = dieselsim::solver::SolverOptions::default();
+    set_solver(&mut o, a)?;
+    Ok(o)
+}
+
+fn apply_solver(sim: &mut Simulation, a: &SolverArgs) -> Result<(), String> {
+    set_solver(&mut sim.solver, a)
 }
 
 fn main() -> ExitCode {
@@ -345,6 +411,49 @@ fn run(cli: Cli) -> Result<ExitCode, String> {
             }
             .map_err(|e| e.to_string())?;
             println!("{text}");
+            Ok(ExitCode::SUCCESS)
+        }
+        Command::Mechanisms => {
+            print!("{}", dieselsim::mechanisms::catalogue_table());
+            Ok(ExitCode::SUCCESS)
+        }
+        Command::Synth { model, scenario, mechanism, param, noise, seed, ccv, solver, out } => {
+            let (m, s, dir) = load_inputs(&model, &Some(scenario)).map_err(|e| e.to_string())?;
+            let mechs = dieselsim::diagnose::apply::parse_mechanism_args(&mechanism, &param)?;
+            let noise = match noise.as_str() {
+                "realistic" => true,
+                "none" => false,
+                other => return Err(format!("--noise: \"{other}\" is not an option: expected realistic or none")),
+            };
+            if !(0.0..=0.5).contains(&ccv) {
+                return Err(format!("--ccv: {ccv} is out of range: expected a relative σ from 0 to 0.5"));
+            }
+            let input = dieselsim::diagnose::ModelInput { model: m, dir };
+            let opts = dieselsim::diagnose::synth::SynthOptions { noise, seed, ccv, solver: solver_options(&solver)? };
+            let data = dieselsim::diagnose::synth::synth(&input, &s, &mechs, &opts)?;
+            data.write(&out)?;
+            println!(
+                "wrote {} ({} samples, {} channels) and its sidecar",
+                out.display(),
+                data.t_s.len(),
+                data.channels.len()
+            );
+            Ok(ExitCode::SUCCESS)
+        }
+        Command::Diagnose { model, measured, validate, solver, threads, out } => {
+            let input = dieselsim::diagnose::load_model(model.as_deref())?;
+            let data = dieselsim::measured::MeasuredData::load(&measured).map_err(|e| e.to_string())?;
+            let vdata = match &validate {
+                Some(v) => Some(dieselsim::measured::MeasuredData::load(v).map_err(|e| e.to_string())?),
+                None => None,
+            };
+            let opts = dieselsim::diagnose::DiagnoseOptions { solver: solver_options(&solver)?, ..Default::default() };
+            let pool =
+                rayon::ThreadPoolBuilder::new().num_threads(threads.max(1)).build().map_err(|e| e.to_string())?;
+            let d = pool.install(|| dieselsim::diagnose::diagnose(&input, &data, vdata.as_ref(), &opts))?;
+            dieselsim::diagnose::report::write(&out, &input, &data, &d)?;
+            print!("{}", dieselsim::diagnose::report::markdown(&d.report));
+            println!("wrote {}", out.display());
             Ok(ExitCode::SUCCESS)
         }
         Command::Steady { model, speed_rpm, load_pct, solver, tolerance, max_cycles, out } => {

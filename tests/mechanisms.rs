@@ -65,7 +65,7 @@ fn colder_oil_deepens_the_droop_only_with_the_viscosity_mechanism() {
     assert!(off_d.abs() < 0.1 * on, "without the viscosity mechanism the oil temperature must hardly matter");
     let mut stribeck = m.clone();
     stribeck.mechanisms.oil_viscosity_friction =
-        Some(config::model::OilViscosityFrictionCfg { ring_model: "stribeck".into() });
+        Some(config::model::OilViscosityFrictionCfg { ring_model: "stribeck".into(), viscosity_exponent: 1.0 });
     let st = run(&stribeck, &s);
     println!("Stribeck rings: min speed {:.2} rpm", min_speed(&st));
 }

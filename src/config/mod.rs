@@ -24,6 +24,11 @@ pub const DEFAULT_MODEL_JSON: &str = include_str!("../../models/mwm_tbrhs518s.js
 /// The default scenario (10→75 % load at 1180 rpm, 20 s).
 pub const DEFAULT_SCENARIO_JSON: &str = include_str!("../../scenarios/load_10_75_1180rpm.json");
 
+/// The embedded default model, parsed (a test checks that it parses and validates).
+pub fn default_model() -> ModelConfig {
+    model_from_str(DEFAULT_MODEL_JSON, "(embedded) models/mwm_tbrhs518s.json").expect("the embedded model is valid")
+}
+
 /// Parse JSON text into `T`, giving the JSON path of the first syntax or type error.
 pub fn parse_json<T: DeserializeOwned>(text: &str, file: &str) -> Result<T, ConfigError> {
     let de = &mut serde_json::Deserializer::from_str(text);

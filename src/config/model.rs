@@ -79,7 +79,142 @@ pub struct MechanismsCfg {
     /// constant (1998 paper, eq. 3).
     #[serde(default)]
     pub aftercooler_inertia: Option<AftercoolerInertiaCfg>,
+    /// Extra first-order lag of the hydraulic brake's filling.
+    #[serde(default)]
+    pub brake_load_lag: Option<BrakeLoadLagCfg>,
+    /// One cylinder's injector delivers more or less fuel.
+    #[serde(default)]
+    pub injector_imbalance: Option<InjectorImbalanceCfg>,
+    /// Heat capacity of the wall nodes scaled.
+    #[serde(default)]
+    pub wall_thermal_inertia: Option<WallThermalInertiaCfg>,
+    /// Start of injection shifted at every speed.
+    #[serde(default)]
+    pub injection_timing_offset: Option<InjectionTimingOffsetCfg>,
+    /// Turbocharger rotor inertia scaled.
+    #[serde(default)]
+    pub turbo_inertia: Option<TurboInertiaCfg>,
+    /// Governor natural frequency scaled.
+    #[serde(default)]
+    pub governor_dynamics: Option<GovernorDynamicsCfg>,
+    /// Gas-to-wall heat-transfer coefficient scaled (on top of `heat_transfer.multiplier`).
+    #[serde(default)]
+    pub heat_transfer_scale: Option<HeatTransferScaleCfg>,
+    /// Leak past the rings to the crankcase.
+    #[serde(default)]
+    pub blowby: Option<BlowbyCfg>,
+    /// Compression ratio changed (clearance volume).
+    #[serde(default)]
+    pub effective_compression_ratio: Option<EffectiveCompressionRatioCfg>,
+    /// Measurement fault: pressure trace phase error. The engine ignores it; `synth` and
+    /// `diagnose` apply it to the recorded cylinder pressures.
+    #[serde(default)]
+    pub pressure_tdc_offset: Option<PressureTdcOffsetCfg>,
+    /// Measurement fault: pressure pegging error (applied to the recorded pressures).
+    #[serde(default)]
+    pub pressure_pegging_offset: Option<PressurePeggingOffsetCfg>,
+    /// Measurement fault: first-order lag of the boost sensor (applied to the recorded boost).
+    #[serde(default)]
+    pub sensor_lag: Option<SensorLagCfg>,
 }
+
+macro_rules! mechanism_block {
+    ($(#[$doc:meta])* $name:ident { $($(#[$fdoc:meta])* $field:ident),+ }) => {
+        $(#[$doc])*
+        #[derive(Deserialize, Serialize, Clone, Debug, PartialEq)]
+        #[serde(deny_unknown_fields)]
+        pub struct $name {
+            $($(#[$fdoc])* pub $field: f64,)+
+        }
+    };
+}
+
+mechanism_block!(
+    /// `brake_load_lag`.
+    BrakeLoadLagCfg {
+        /// Added fill time constant [s].
+        extra_lag_s
+    }
+);
+mechanism_block!(
+    /// `injector_imbalance`.
+    InjectorImbalanceCfg {
+        /// Cylinder number (1-based, a whole number).
+        cylinder,
+        /// Relative change of that cylinder's fuel [-].
+        fuel_delta
+    }
+);
+mechanism_block!(
+    /// `wall_thermal_inertia`.
+    WallThermalInertiaCfg {
+        /// Multiplier on ρc of every wall node [-].
+        capacity_scale
+    }
+);
+mechanism_block!(
+    /// `injection_timing_offset`.
+    InjectionTimingOffsetCfg {
+        /// SOI retard [°CA] (negative: advance).
+        retard_deg
+    }
+);
+mechanism_block!(
+    /// `turbo_inertia`.
+    TurboInertiaCfg {
+        /// Multiplier on the rotor inertia [-].
+        inertia_scale
+    }
+);
+mechanism_block!(
+    /// `governor_dynamics`.
+    GovernorDynamicsCfg {
+        /// Multiplier on the governor natural frequency [-].
+        frequency_scale
+    }
+);
+mechanism_block!(
+    /// `heat_transfer_scale`.
+    HeatTransferScaleCfg {
+        /// Multiplier on the heat-transfer coefficient [-].
+        scale
+    }
+);
+mechanism_block!(
+    /// `blowby`.
+    BlowbyCfg {
+        /// Equivalent leak area C_d·A per cylinder [mm²].
+        area_mm2
+    }
+);
+mechanism_block!(
+    /// `effective_compression_ratio`.
+    EffectiveCompressionRatioCfg {
+        /// Change of the compression ratio [-].
+        delta
+    }
+);
+mechanism_block!(
+    /// `pressure_tdc_offset`.
+    PressureTdcOffsetCfg {
+        /// Phase error: recorded p(θ) = true p(θ + offset) [°CA].
+        offset_deg
+    }
+);
+mechanism_block!(
+    /// `pressure_pegging_offset`.
+    PressurePeggingOffsetCfg {
+        /// Added constant [bar].
+        offset_bar
+    }
+);
+mechanism_block!(
+    /// `sensor_lag`.
+    SensorLagCfg {
+        /// Boost-sensor time constant [s].
+        time_constant_s
+    }
+);
 
 /// Transient friction constants.
 #[derive(Deserialize, Serialize, Clone, Debug)]
@@ -99,6 +234,13 @@ pub struct TransientFrictionCfg {
 pub struct OilViscosityFrictionCfg {
     /// Ring friction law: `rezeka_henein` (hydrodynamic + mixed terms) or `stribeck`.
     pub ring_model: String,
+    /// s in μ_seen = μ_ref (μ/μ_ref)^s: 1 (default) is the full viscosity dependence.
+    #[serde(default = "one")]
+    pub viscosity_exponent: f64,
+}
+
+fn one() -> f64 {
+    1.0
 }
 
 /// Transient compressor constants.

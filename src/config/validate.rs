@@ -389,9 +389,38 @@ pub fn validate_model(m: &ModelConfig) -> Vec<Issue> {
             "a time constant in s",
         );
     }
+    check_catalogue_bounds(&mut c, m);
     c.range_incl("smoke.s1", m.smoke.s1, 0.0, 1e4, "a smoke constant");
     c.range_incl("smoke.s2", m.smoke.s2, 0.0, 10.0, "a smoke constant");
     c.issues
+}
+
+/// Parameters of the mechanism blocks against the catalogue's bounds
+/// ([`crate::mechanisms::CATALOGUE`]); the four blocks of the 1998 paper whose extra
+/// constants are checked above get their fitted parameter checked here too.
+fn check_catalogue_bounds(c: &mut Checker, m: &ModelConfig) {
+    let Ok(serde_json::Value::Object(blocks)) = serde_json::to_value(&m.mechanisms) else { return };
+    for spec in crate::mechanisms::CATALOGUE {
+        let Some(serde_json::Value::Object(block)) = blocks.get(spec.name) else { continue };
+        for p in spec.params {
+            let path = format!("mechanisms.{}.{}", spec.name, p.key);
+            match block.get(p.key) {
+                // serde_json writes a non-finite f64 as null.
+                Some(serde_json::Value::Null) => c.push(&path, "not a finite number".into()),
+                Some(v) => c.range_incl(&path, v.as_f64().unwrap_or(f64::NAN), p.lo, p.hi, p.meaning),
+                None => {}
+            }
+        }
+    }
+    if let Some(ii) = &m.mechanisms.injector_imbalance {
+        let n = m.cylinders.n_cylinders as f64;
+        if ii.cylinder.fract() != 0.0 || ii.cylinder < 1.0 || ii.cylinder > n {
+            c.push(
+                "mechanisms.injector_imbalance.cylinder",
+                format!("{} is not a cylinder: expected a whole number from 1 to {n}", ii.cylinder),
+            );
+        }
+    }
 }
 
 /// Semantic checks of a scenario.

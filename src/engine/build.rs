@@ -134,8 +134,11 @@ pub enum HeatModel {
 pub struct Mechanisms {
     /// Transient friction: factor and the acceleration filter time [s].
     pub transient_friction: Option<(TransientFriction, f64)>,
-    /// Friction sees the scenario's oil viscosity (else the reference oil's).
-    pub oil_viscosity_friction: bool,
+    /// Friction sees the scenario's oil viscosity through μ_ref (μ/μ_ref)^s: Some(s), else
+    /// the reference oil's.
+    pub oil_viscosity_exponent: Option<f64>,
+    /// Blowby: equivalent leak area C_d·A per cylinder [m²] (0: none).
+    pub blowby_cda: f64,
     /// Transient compressor: (c, a_max [rad/s²], filter time [s]).
     pub transient_compressor: Option<(f64, f64, f64)>,
     /// Aftercooler outlet-temperature time constant [s].
@@ -289,7 +292,7 @@ fn wall(cfg: &WallCfg, area: f64) -> Wall {
 
 /// Load a map file given relative to the model file; the embedded default maps are used
 /// when the model itself is the embedded default (`model_dir` = None).
-fn map_text(model_dir: Option<&Path>, rel: &str, path: &str) -> Result<String, ConfigError> {
+pub fn map_text(model_dir: Option<&Path>, rel: &str, path: &str) -> Result<String, ConfigError> {
     match model_dir {
         Some(d) => crate::config::read_text(&d.join(rel)).map_err(|mut e| {
             e.issues[0].path = path.to_string();
@@ -342,7 +345,9 @@ fn map_error(file: &str, key: &str, e: MapError) -> ConfigError {
 impl Engine {
     /// Build from a validated model. `model_dir` is the folder of the model file (maps are
     /// found relative to it); `None` for the embedded default model.
-    pub fn build(m: &ModelConfig, model_dir: Option<&Path>) -> Result<Self, ConfigError> {
+    pub fn build(model: &ModelConfig, model_dir: Option<&Path>) -> Result<Self, ConfigError> {
+        let effective = super::mechanisms::effective_model(model);
+        let m = &effective;
         let cy = &m.cylinders;
         let n = cy.n_cylinders;
         let geom =
@@ -478,7 +483,8 @@ impl Engine {
                     t.filter_time_s,
                 )
             }),
-            oil_viscosity_friction: mc.oil_viscosity_friction.is_some(),
+            oil_viscosity_exponent: mc.oil_viscosity_friction.as_ref().map(|o| o.viscosity_exponent),
+            blowby_cda: mc.blowby.as_ref().map_or(0.0, |b| b.area_mm2 * 1e-6),
             transient_compressor: mc.transient_compressor.as_ref().map(|t| (t.c, t.accel_max_rad_s2, t.filter_time_s)),
             aftercooler_tau: mc.aftercooler_inertia.as_ref().map(|a| a.time_constant_s),
         };

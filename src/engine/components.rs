@@ -247,7 +247,11 @@ impl Engine {
     /// Oil viscosity the friction sees [Pa s]: the scenario's oil with the
     /// `oil_viscosity_friction` mechanism, else the reference oil of the friction constants.
     pub fn friction_viscosity(&self, env: &Environment) -> f64 {
-        if self.mech.oil_viscosity_friction { env.mu_oil } else { env.mu_oil_ref }
+        match self.mech.oil_viscosity_exponent {
+            Some(1.0) => env.mu_oil,
+            Some(s) => env.mu_oil_ref * (env.mu_oil / env.mu_oil_ref).powf(s),
+            None => env.mu_oil_ref,
+        }
     }
 
     /// Friction torque of one cylinder [N m] at its crank angle φ from firing TDC.

@@ -10,6 +10,7 @@ pub mod combustion;
 pub mod components;
 pub mod events;
 pub mod layout;
+pub mod mechanisms;
 pub mod rhs;
 
 pub use build::Engine;

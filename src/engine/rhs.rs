@@ -168,6 +168,7 @@ impl Engine {
         let mut torque_gas = S::zero();
         let mut torque_fric = S::zero();
         let mut inertia_eq = c::<S>(self.inertia);
+        let (mut blowby_m, mut blowby_h) = (S::zero(), S::zero());
         for k in 0..self.n_cyl {
             let o = l.cyl[k];
             let m = &modes.cyl[k];
@@ -204,6 +205,17 @@ impl Engine {
                 let area = self.exhaust.effective_area(since);
                 let (mdot, mc_donor) = orifice_flow(area, &mc.donor(), &ex[b].donor());
                 transfer(mdot, mc_donor, &mc, &ex[b], &mut p_mc, &mut p_ex[b]);
+            }
+
+            // Blowby past the rings to the crankcase at ambient state (the leaked gas leaves
+            // the system; crankcase air enters when the cylinder is below ambient).
+            if self.mech.blowby_cda > 0.0 {
+                let amb = Donor { p: c(env.p_amb), t: c(env.t_amb), r: c(self.gas.r_gas(0.0)), gamma: c(1.4) };
+                let (mdot, mc_donor) = orifice_flow(c(self.mech.blowby_cda), &mc.donor(), &amb);
+                let (x, h) = if mc_donor { (mc.x, mc.h) } else { (S::zero(), air_h1) };
+                p_mc.add(-mdot, x, h);
+                blowby_m += mdot;
+                blowby_h += mdot * h;
             }
 
             // Injection and combustion (fuel is added to the gas as it burns).
@@ -320,8 +332,8 @@ impl Engine {
         let a = l.acc;
         dy[a + acc::M_IN] = comp.mdot;
         dy[a + acc::H_IN] = comp.mdot * hc;
-        dy[a + acc::M_OUT] = mdot_turb_total;
-        dy[a + acc::H_OUT] = h_turb_total;
+        dy[a + acc::M_OUT] = mdot_turb_total + blowby_m;
+        dy[a + acc::H_OUT] = h_turb_total + blowby_h;
         dy[a + acc::Q_AC] = q_ac;
         dy[a + acc::Q_EXW] = q_exw[0] + q_exw[1];
         dy[a + acc::W_BRAKE] = torque_brake * omega;

@@ -63,7 +63,7 @@ pub fn records_csv(sim: &Simulation, cycles: &[super::CycleRecord]) -> String {
 /// `traces.csv` text (1 °CA samples).
 pub fn traces_csv(sim: &Simulation, r: &RunResult) -> String {
     let n = sim.engine.n_cyl;
-    let mut s = String::from("t_s,crank_deg,speed_rpm,rack_pct,boost_bar,tc_speed_rpm");
+    let mut s = String::from("t_s,crank_deg,speed_rpm,rack_pct,boost_bar,tc_speed_rpm,T_boost_K,T_exh_K");
     for k in 1..=n {
         let _ = write!(s, ",p_cyl{k}_bar");
     }
@@ -74,8 +74,11 @@ pub fn traces_csv(sim: &Simulation, r: &RunResult) -> String {
     }
     s.push('\n');
     for t in &r.traces {
-        let _ =
-            write!(s, "{},{},{},{},{},{}", t.t_s, t.crank_deg, t.speed_rpm, t.rack_pct, t.boost_bar, t.tc_speed_rpm);
+        let _ = write!(
+            s,
+            "{},{},{},{},{},{},{},{}",
+            t.t_s, t.crank_deg, t.speed_rpm, t.rack_pct, t.boost_bar, t.tc_speed_rpm, t.t_boost_k, t.t_exh_k
+        );
         for v in t.p_cyl_bar.iter().chain(t.p_pre_bar.iter()) {
             let _ = write!(s, ",{v}");
         }

@@ -60,6 +60,10 @@ pub struct TraceRow {
     pub boost_bar: f64,
     /// Turbocharger speed [rpm].
     pub tc_speed_rpm: f64,
+    /// Intake-manifold (boost) temperature [K].
+    pub t_boost_k: f64,
+    /// Exhaust-manifold temperature, mean of the branches [K].
+    pub t_exh_k: f64,
     /// Main-chamber pressure per cylinder [bar].
     pub p_cyl_bar: Vec<f64>,
     /// Prechamber pressure per cylinder [bar].
@@ -214,6 +218,7 @@ impl Recorder {
         self.tc_sum += y[l.turbo];
         self.samples += 1;
         if let Some(tr) = &mut self.traces {
+            let t_exh = 0.5 * (e.gas_state(&y[l.ex[0]..], e.v_exb).t + e.gas_state(&y[l.ex[1]..], e.v_exb).t);
             tr.push(TraceRow {
                 t_s: t - self.t_origin,
                 crank_deg: to_deg(th - self.theta_origin),
@@ -221,6 +226,8 @@ impl Recorder {
                 rack_pct: 100.0 * y[l.gov + gov::RACK],
                 boost_bar: to_bar(im.p),
                 tc_speed_rpm: rad_s_to_rpm(y[l.turbo]),
+                t_boost_k: im.t,
+                t_exh_k: t_exh,
                 p_cyl_bar: pc.iter().map(|p| to_bar(*p)).collect(),
                 p_pre_bar: pp.iter().map(|p| to_bar(*p)).collect(),
             });
