@@ -35,7 +35,7 @@ pub fn records_csv(sim: &Simulation, cycles: &[super::CycleRecord]) -> String {
             let _ = write!(s, ",pmax_pre_bar_cyl{k}");
         }
     }
-    s.push_str(",friction_torque_nm,energy_rel_error\n");
+    s.push_str(",friction_torque_nm,energy_rel_error,compressor_flow_kg_s,compressor_pr\n");
     for c in cycles {
         let _ = write!(
             s,
@@ -55,7 +55,11 @@ pub fn records_csv(sim: &Simulation, cycles: &[super::CycleRecord]) -> String {
         for v in c.fuel_mg.iter().chain(c.pmax_bar.iter()).chain(c.pmax_pre_bar.iter()) {
             let _ = write!(s, ",{v}");
         }
-        let _ = writeln!(s, ",{},{}", c.friction_torque_nm, c.energy_rel_error);
+        let _ = writeln!(
+            s,
+            ",{},{},{},{}",
+            c.friction_torque_nm, c.energy_rel_error, c.compressor_flow_kg_s, c.compressor_pr
+        );
     }
     s
 }

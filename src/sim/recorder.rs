@@ -2,8 +2,8 @@
 //! peak pressures and traces, cycle boundaries and per-cycle summaries, from the dense
 //! interpolant between accepted steps.
 
-use crate::engine::Engine;
 use crate::engine::layout::{acc, crank, cyl, gov, vol};
+use crate::engine::{Engine, Environment, Modes};
 use crate::units::{rad_s_to_rpm, to_bar, to_deg};
 use serde::Serialize;
 use std::f64::consts::PI;
@@ -43,6 +43,12 @@ pub struct CycleRecord {
     pub energy_rel_error: f64,
     /// Mean friction torque [N m].
     pub friction_torque_nm: f64,
+    /// Mean compressor corrected mass flow ṁ √(T01/T_ref)/(p01/p_ref) [kg/s]: the map's
+    /// abscissa, so the cycle can be placed on the compressor map.
+    pub compressor_flow_kg_s: f64,
+    /// Mean compressor total pressure ratio p_hot-side/p01 [-] (the plenum ratio, not the
+    /// ratio at which the transient-compressor mechanism reads the map).
+    pub compressor_pr: f64,
 }
 
 /// One 1 °CA trace sample.
@@ -96,6 +102,20 @@ pub fn invariants(e: &Engine, y: &[f64]) -> (f64, f64) {
     (mass, energy)
 }
 
+/// Compressor operating point at state `y` in map coordinates: (corrected mass flow [kg/s],
+/// pressure ratio [-]). The flow is the one the right-hand side uses (same pressure ratio
+/// correction, same map call), converted back to corrected flow at the filter outlet state.
+fn compressor_map_point(e: &Engine, env: &Environment, modes: &Modes, y: &[f64]) -> (f64, f64) {
+    let l = &e.layout;
+    let cac = e.gas_state(&y[l.cac..], e.v_cac);
+    let p1 = env.p_amb - e.tc.filter_dp;
+    let pr_map = e.compressor_pressure_ratio(&cac, p1, y, modes);
+    let flow = e.compressor_flow(y[l.turbo], pr_map, p1, env.t_amb, &crate::turbo::ExtrapCounter::default());
+    let comp = &e.compressor;
+    let corrected = flow.mdot * (env.t_amb / comp.t_ref()).sqrt() / (p1 / comp.p_ref());
+    (corrected, cac.p / p1)
+}
+
 /// Accumulates samples of the cycle under way.
 #[derive(Clone, Debug)]
 pub struct Recorder {
@@ -111,6 +131,8 @@ pub struct Recorder {
     pmax_pre: Vec<f64>,
     boost_sum: f64,
     tc_sum: f64,
+    comp_flow_sum: f64,
+    comp_pr_sum: f64,
     samples: usize,
     /// Fuel injected per cylinder this cycle [kg] (filled at SOI events).
     pub fuel: Vec<f64>,
@@ -143,6 +165,8 @@ impl Recorder {
             pmax_pre: vec![0.0; e.n_cyl],
             boost_sum: 0.0,
             tc_sum: 0.0,
+            comp_flow_sum: 0.0,
+            comp_pr_sum: 0.0,
             samples: 0,
             fuel: vec![0.0; e.n_cyl],
             air: 0.0,
@@ -164,7 +188,19 @@ impl Recorder {
     }
 
     /// Observe the step (t0, t1]: sample every whole degree and close cycles at boundaries.
-    pub fn observe(&mut self, e: &Engine, t0: f64, t1: f64, interp: &mut dyn FnMut(f64) -> Vec<f64>, y1: &[f64]) {
+    /// `env` and `modes` are needed to read the compressor's operating point as the
+    /// right-hand side does.
+    #[allow(clippy::too_many_arguments)]
+    pub fn observe(
+        &mut self,
+        e: &Engine,
+        env: &Environment,
+        modes: &Modes,
+        t0: f64,
+        t1: f64,
+        interp: &mut dyn FnMut(f64) -> Vec<f64>,
+        y1: &[f64],
+    ) {
         let l = &e.layout;
         let th1 = y1[l.crank + crank::THETA];
         let y0 = interp(t0);
@@ -185,7 +221,7 @@ impl Recorder {
                     break;
                 }
             }
-            self.sample(e, t, &y);
+            self.sample(e, env, modes, t, &y);
             if target >= self.next_boundary - 1e-9 {
                 self.close_cycle(e, t, &y);
             }
@@ -193,7 +229,7 @@ impl Recorder {
         }
     }
 
-    fn sample(&mut self, e: &Engine, t: f64, y: &[f64]) {
+    fn sample(&mut self, e: &Engine, env: &Environment, modes: &Modes, t: f64, y: &[f64]) {
         let l = &e.layout;
         let th = y[l.crank + crank::THETA];
         let mut pc = Vec::with_capacity(e.n_cyl);
@@ -212,6 +248,9 @@ impl Recorder {
         let im = e.gas_state(&y[l.im..], e.v_im);
         self.boost_sum += im.p;
         self.tc_sum += y[l.turbo];
+        let (flow, pr) = compressor_map_point(e, env, modes, y);
+        self.comp_flow_sum += flow;
+        self.comp_pr_sum += pr;
         self.samples += 1;
         if let Some(tr) = &mut self.traces {
             tr.push(TraceRow {
@@ -261,6 +300,8 @@ impl Recorder {
             pmax_pre_bar: self.pmax_pre.iter().map(|p| to_bar(*p)).collect(),
             energy_rel_error: (e1 - e0) / fuel_energy,
             friction_torque_nm: w_fric / dth,
+            compressor_flow_kg_s: self.comp_flow_sum / n,
+            compressor_pr: self.comp_pr_sum / n,
         });
         self.next_cycle_number += 1;
         self.boundary_y = y.to_vec();
@@ -271,6 +312,8 @@ impl Recorder {
         }
         self.boost_sum = 0.0;
         self.tc_sum = 0.0;
+        self.comp_flow_sum = 0.0;
+        self.comp_pr_sum = 0.0;
         self.samples = 0;
         self.air = 0.0;
         self.fuel_total = 0.0;
