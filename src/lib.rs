@@ -18,6 +18,7 @@
 //! * [`sim`]: steady-state search, transient, recording, outputs.
 //! * [`fit`]: bounded Levenberg–Marquardt and information criteria (model diagnosis).
 //! * [`mechanisms`]: the catalogue of mechanisms the diagnosis can add, with bounds.
+//! * [`figures`]: the papers' style of figures from a run's output directory (PNG and SVG).
 //!
 //! ## Units
 //! SI inside (Pa, K, kg, m, s, rad, J, W); non-SI only at the edges, with the unit in the name
@@ -27,6 +28,7 @@
 pub mod config;
 pub mod engine;
 pub mod error;
+pub mod figures;
 pub mod fit;
 pub mod mechanisms;
 pub mod physics;

@@ -19,7 +19,7 @@ use std::process::ExitCode;
     name = "dieselsim",
     version,
     about,
-    after_help = "Examples:\n  dieselsim                                   run the embedded default (MWM, 10 -> 75 % load at 1180 rpm, 20 s)\n  dieselsim run --model models/mwm_tbrhs518s.json --scenario scenarios/load_10_75_1180rpm.json --out out --traces\n  dieselsim steady --speed-rpm 1250 --load-pct 100\n\nSee README.md for the model and scenario formats and the outputs."
+    after_help = "Examples:\n  dieselsim                                   run the embedded default (MWM, 10 -> 75 % load at 1180 rpm, 20 s)\n  dieselsim run --model models/mwm_tbrhs518s.json --scenario scenarios/load_10_75_1180rpm.json --out out --traces\n  dieselsim steady --speed-rpm 1250 --load-pct 100\n  dieselsim plot out                          figures of the run in out/ (PNG and SVG)\n\nSee README.md for the model and scenario formats and the outputs."
 )]
 struct Cli {
     /// What to do; with none, `run` with the embedded defaults.
@@ -127,6 +127,16 @@ enum Command {
         /// Output folder.
         #[arg(long)]
         out: PathBuf,
+    },
+    /// Figures of a run, PNG and SVG, into its folder: transient.*, compressor_map.* and
+    /// pv.* (the last only if the run was made with --traces).
+    Plot {
+        /// The run's output folder (cycles.csv; traces.csv for the p–V diagram).
+        dir: PathBuf,
+        /// The run's model file, for the cylinder geometry and the compressor map (default:
+        /// the embedded MWM TbRHS 518S).
+        #[arg(long)]
+        model: Option<PathBuf>,
     },
     /// Find the periodic steady operating point at a speed and load.
     Steady {
@@ -345,6 +355,16 @@ fn run(cli: Cli) -> Result<ExitCode, String> {
             }
             .map_err(|e| e.to_string())?;
             println!("{text}");
+            Ok(ExitCode::SUCCESS)
+        }
+        Command::Plot { dir, model } => {
+            let rep = dieselsim::figures::plot_run(&dir, model.as_deref()).map_err(|e| e.to_string())?;
+            for n in &rep.notes {
+                println!("note: {n}");
+            }
+            for f in &rep.written {
+                println!("wrote {}", f.display());
+            }
             Ok(ExitCode::SUCCESS)
         }
         Command::Steady { model, speed_rpm, load_pct, solver, tolerance, max_cycles, out } => {

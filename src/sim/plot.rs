@@ -23,6 +23,7 @@ pub fn work_precision_svg(rows: &[StudyRow], x_is_wall_time: bool, path: &Path) 
         y0 = y0.min(*y);
         y1 = y1.max(*y);
     }
+    crate::figures::register_fonts();
     let root = SVGBackend::new(path, (800, 560)).into_drawing_area();
     let err = |e: &dyn std::fmt::Display| e.to_string();
     root.fill(&WHITE).map_err(|e| err(&e))?;
