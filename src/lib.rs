@@ -19,6 +19,7 @@
 //! * [`fit`]: bounded Levenberg–Marquardt and information criteria (model diagnosis).
 //! * [`mechanisms`]: the catalogue of mechanisms the diagnosis can add, with bounds.
 //! * [`measured`]: the measured-data format; [`diagnose`]: synth, diagnosis, gain.
+//! * [`figures`]: the papers' style of figures from a run's output directory (PNG and SVG).
 //!
 //! ## Units
 //! SI inside (Pa, K, kg, m, s, rad, J, W); non-SI only at the edges, with the unit in the name
@@ -29,6 +30,7 @@ pub mod config;
 pub mod diagnose;
 pub mod engine;
 pub mod error;
+pub mod figures;
 pub mod fit;
 pub mod measured;
 pub mod mechanisms;

@@ -174,6 +174,7 @@ fn plot_series(
     if x.is_empty() {
         return Ok(());
     }
+    crate::figures::register_fonts();
     let root = SVGBackend::new(path, (900, 700)).into_drawing_area();
     root.fill(&WHITE)?;
     let (top, bottom) = root.split_vertically(430);
