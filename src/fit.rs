@@ -20,11 +20,15 @@ pub struct FitOptions {
     pub fd_step: f64,
     /// Stop when the relative decrease of the sum of squares falls below this.
     pub rel_tol: f64,
+    /// After an accepted step, update the Jacobian by Broyden's rank-one secant formula
+    /// instead of new finite differences (one residual evaluation per iteration instead of
+    /// 1 + k); a fresh finite-difference Jacobian is taken when a step is rejected.
+    pub broyden: bool,
 }
 
 impl Default for FitOptions {
     fn default() -> Self {
-        FitOptions { max_iter: 12, fd_step: 0.01, rel_tol: 1e-4 }
+        FitOptions { max_iter: 12, fd_step: 0.01, rel_tol: 1e-4, broyden: false }
     }
 }
 
@@ -77,6 +81,7 @@ where
     let mut iterations = 0;
     let mut jac = jacobian(&residual, &x, &r, &width, bounds, opts.fd_step)?;
     evaluations += k;
+    let mut jac_is_secant = false;
     while iterations < opts.max_iter {
         iterations += 1;
         // Scaled normal equations (JᵀJ + λ diag(JᵀJ)) δ = −Jᵀr.
@@ -101,16 +106,31 @@ where
         let rho = (chi2 - chi2_new) / predicted.max(1e-300);
         if chi2_new < chi2 && rho > 0.0 {
             let rel = (chi2 - chi2_new) / chi2.max(1e-300);
+            let r_new = trial?;
             x = x_new;
-            r = trial?;
             chi2 = chi2_new;
             lambda *= (1.0_f64 / 3.0).max(1.0 - (2.0 * rho - 1.0).powi(3));
             nu = 2.0;
             if rel < opts.rel_tol {
                 break;
             }
+            if opts.broyden {
+                // J ← J + (Δr − J δ) δᵀ / (δᵀδ)  (Broyden 1965).
+                let dr = DVector::from_iterator(r.len(), r_new.iter().zip(&r).map(|(a, b)| a - b));
+                let u = (dr - &jac * &step) / step.norm_squared().max(1e-300);
+                jac += &u * step.transpose();
+                jac_is_secant = true;
+                r = r_new;
+            } else {
+                r = r_new;
+                jac = jacobian(&residual, &x, &r, &width, bounds, opts.fd_step)?;
+                evaluations += k;
+            }
+        } else if jac_is_secant {
+            // The secant Jacobian may be what misled the step: take a true one.
             jac = jacobian(&residual, &x, &r, &width, bounds, opts.fd_step)?;
             evaluations += k;
+            jac_is_secant = false;
         } else {
             lambda *= nu;
             nu *= 2.0;
@@ -195,6 +215,19 @@ mod tests {
         assert!((fit.x[0] - 2.0).abs() < 1e-3, "{:?}", fit.x);
         assert!((fit.x[1] - 0.7).abs() < 1e-3, "{:?}", fit.x);
         assert!(fit.chi2 < 1e-6 * fit.chi2_start);
+    }
+
+    #[test]
+    fn broyden_updates_reach_the_same_optimum_with_fewer_evaluations() {
+        let t: Vec<f64> = (0..50).map(|i| i as f64 * 0.05).collect();
+        let data: Vec<f64> = t.iter().map(|t| 2.0 * (-t / 0.7).exp()).collect();
+        let res = |p: &[f64]| Ok(t.iter().zip(&data).map(|(t, d)| p[0] * (-t / p[1]).exp() - d).collect());
+        let b = &[(0.0, 5.0), (0.05, 3.0)];
+        let fd = fit_bounded(res, &[1.5, 0.5], b, &FitOptions { max_iter: 50, ..Default::default() }).unwrap();
+        let br = fit_bounded(res, &[1.5, 0.5], b, &FitOptions { max_iter: 50, broyden: true, ..Default::default() })
+            .unwrap();
+        assert!((br.x[0] - 2.0).abs() < 2e-3 && (br.x[1] - 0.7).abs() < 2e-3, "{:?}", br.x);
+        assert!(br.evaluations <= fd.evaluations, "{} vs {}", br.evaluations, fd.evaluations);
     }
 
     #[test]

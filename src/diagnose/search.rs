@@ -202,13 +202,11 @@ pub struct SearchOptions {
     /// A cause is accepted when it lowers the BIC by more than this (Kass & Raftery 1995:
     /// ΔBIC > 10 is "very strong" evidence).
     pub bic_margin: f64,
-    /// Screening step as a fraction of the distance from neutral to the wider bound.
-    pub screening_step: f64,
 }
 
 impl Default for SearchOptions {
     fn default() -> Self {
-        Self { top_k: 3, max_causes: 3, bic_margin: 10.0, screening_step: 0.1 }
+        Self { top_k: 3, max_causes: 3, bic_margin: 10.0 }
     }
 }
 
@@ -247,22 +245,79 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(x, y)| x * y).sum()
 }
 
-/// Screening column of one candidate: (step h, (r(neutral + h) − r0)/h), or None if the
-/// perturbed run failed.
-fn screening_column(
-    ev: &Evaluator,
-    base: &ModelConfig,
-    target: &Target,
-    c: &Candidate,
-    r0: &[f64],
-    step: f64,
-) -> Option<(f64, Vec<f64>)> {
+/// What one candidate's screening found: the local quadratic model of the residual in the
+/// free parameter's offset δ from neutral, r(δ) ≈ r0 + J δ + ½ H δ², from two extra runs
+/// (both sides of neutral, or two points on the one side a bounded parameter has), or one
+/// run and H = 0 for the injector candidates, whose effect is linear in the fuel change.
+struct Screen {
+    /// Slope at neutral (per unit of the parameter): the column later causes are
+    /// screened against.
+    j: Vec<f64>,
+    /// Offset δ minimising the quadratic model within the bounds.
+    best: f64,
+    /// Predicted χ² drop at `best`.
+    drop: f64,
+}
+
+/// Minimise Σ (r0 + J δ + ½ H δ²)² over δ ∈ [lo, hi]: a grid of 401 points then a golden
+/// refinement around the best (no simulations, O(n) per point).
+fn quadratic_minimum(r0: &[f64], j: &[f64], h: &[f64], lo: f64, hi: f64) -> (f64, f64) {
+    let f = |d: f64| -> f64 { r0.iter().zip(j).zip(h).map(|((r, j), h)| (r + j * d + 0.5 * h * d * d).powi(2)).sum() };
+    let n = 400;
+    let step = (hi - lo) / n as f64;
+    let (mut bi, mut bf) = (0, f64::INFINITY);
+    for i in 0..=n {
+        let v = f(lo + step * i as f64);
+        if v < bf {
+            (bi, bf) = (i, v);
+        }
+    }
+    let (mut a, mut b) = (lo + step * (bi as f64 - 1.0).max(0.0), (lo + step * (bi as f64 + 1.0)).min(hi));
+    let g = 0.5 * (5f64.sqrt() - 1.0);
+    for _ in 0..40 {
+        let (c, d) = (b - g * (b - a), a + g * (b - a));
+        if f(c) < f(d) {
+            b = d;
+        } else {
+            a = c;
+        }
+    }
+    let x = 0.5 * (a + b);
+    (x, f(x))
+}
+
+fn screen(ev: &Evaluator, base: &ModelConfig, target: &Target, c: &Candidate, r0: &[f64]) -> Option<Screen> {
     let (lo, hi) = c.bounds();
     let n = c.neutral();
-    let h = if hi - n >= n - lo { step * (hi - n) } else { -step * (n - lo) };
-    let m = model_with(base, &[(c, n + h)]).ok()?;
-    let r = ev.residual(&m, target).ok()?;
-    Some((h, r.iter().zip(r0).map(|(a, b)| (a - b) / h).collect()))
+    let run = |d: f64| -> Option<Vec<f64>> { ev.residual(&model_with(base, &[(c, n + d)]).ok()?, target).ok() };
+    let chi0: f64 = dot(r0, r0);
+    let (j, h) = if c.spec.name == "injector_imbalance" {
+        let d = 0.25 * (hi - n);
+        let r1 = run(d)?;
+        (r1.iter().zip(r0).map(|(a, b)| (a - b) / d).collect(), vec![0.0; r0.len()])
+    } else {
+        // Two offsets d1, d2 (both sides when neutral is interior), quadratic through 0, d1, d2.
+        let (d1, d2) = if n > lo && n < hi {
+            (-0.25 * (n - lo), 0.25 * (hi - n))
+        } else if n <= lo {
+            (0.1 * (hi - n), 0.3 * (hi - n))
+        } else {
+            (-0.1 * (n - lo), -0.3 * (n - lo))
+        };
+        let (r1, r2) = (run(d1)?, run(d2)?);
+        let mut j = Vec::with_capacity(r0.len());
+        let mut h = Vec::with_capacity(r0.len());
+        for i in 0..r0.len() {
+            let (a, b) = ((r1[i] - r0[i]) / d1, (r2[i] - r0[i]) / d2);
+            // Divided differences: slope at 0 and curvature of the parabola through the points.
+            let hh = 2.0 * (b - a) / (d2 - d1);
+            j.push(a - 0.5 * hh * d1);
+            h.push(hh);
+        }
+        (j, h)
+    };
+    let (best, f) = quadratic_minimum(r0, &j, &h, lo - n, hi - n);
+    Some(Screen { j, best, drop: (chi0 - f).max(0.0) })
 }
 
 /// A finished fit: (parameters, χ², standard errors, residual).
@@ -281,7 +336,7 @@ fn fit_parts(
         let p: Vec<(&Candidate, f64)> = parts.iter().zip(x).map(|((c, _), v)| (*c, *v)).collect();
         ev.residual(&model_with(base, &p)?, target)
     };
-    let opts = FitOptions { max_iter: 8, fd_step: 0.01, rel_tol: 1e-3 };
+    let opts = FitOptions { max_iter: 8, fd_step: 0.01, rel_tol: 1e-3, broyden: true };
     let f = fit_bounded(res, &x0, &bounds, &opts)?;
     let p: Vec<(&Candidate, f64)> = parts.iter().zip(&f.x).map(|((c, _), v)| (*c, *v)).collect();
     let r = ev.residual(&model_with(base, &p)?, target)?;
@@ -300,20 +355,10 @@ pub fn search(
     let n = r0.len();
     let chi2_base = dot(&r0, &r0);
     let ln_n = (n.max(1) as f64).ln();
-    // Screening: one column per candidate, in parallel, collected in candidate order.
-    let cols: Vec<Option<(f64, Vec<f64>)>> =
-        cands.par_iter().map(|c| screening_column(ev, base, target, c, &r0, opts.screening_step)).collect();
-    let linear: Vec<(f64, f64)> = cols
-        .iter()
-        .map(|col| match col {
-            Some((_, j)) => {
-                let jj = dot(j, j).max(1e-300);
-                let jr = dot(j, &r0);
-                (jr * jr / jj, -jr / jj)
-            }
-            None => (0.0, 0.0),
-        })
-        .collect();
+    // Screening: a local quadratic model per candidate, in parallel, in candidate order.
+    let screens: Vec<Option<Screen>> = cands.par_iter().map(|c| screen(ev, base, target, c, &r0)).collect();
+    let linear: Vec<(f64, f64)> = screens.iter().map(|s| s.as_ref().map_or((0.0, 0.0), |s| (s.drop, s.best))).collect();
+    let cols: Vec<Option<(f64, Vec<f64>)>> = screens.into_iter().map(|s| s.map(|s| (s.best, s.j))).collect();
     let mut order: Vec<usize> = (0..cands.len()).collect();
     order.sort_by(|&a, &b| linear[b].0.total_cmp(&linear[a].0).then(a.cmp(&b)));
     let start = |i: usize| {

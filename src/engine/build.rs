@@ -272,6 +272,10 @@ pub struct Engine {
     pub lever: Schedule,
     /// Speed at which the first SOI angles are set [rad/s].
     pub initial_speed_hint: f64,
+    /// 'Single-cylinder' comparison mode: every cylinder injects the fuel cylinder 1 got at
+    /// its last SOI, the way a one-cylinder model copied to all cylinders behaves (1998
+    /// paper §5: in the first cycles of a load increase the real cylinders differ by 10 %).
+    pub copy_cylinder1_fuel: bool,
     /// State layout.
     pub layout: Layout,
 }
@@ -569,6 +573,7 @@ impl Engine {
             load: Schedule::default(),
             lever: Schedule::default(),
             initial_speed_hint: rpm_to_rad_s(1000.0),
+            copy_cylinder1_fuel: false,
             layout,
         })
     }

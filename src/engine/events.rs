@@ -218,6 +218,8 @@ impl Modes {
     pub fn fire(&mut self, engine: &Engine, c: usize, kind: EventKind, theta: f64, y: &mut [f64]) -> f64 {
         let ph = engine.phase[c];
         let scheduled = self.cyl[c].next[kind.index()];
+        // Cylinder 1's last fuel, for the single-cylinder comparison mode.
+        let copied_fuel = self.cyl[0].fuel_cycle;
         let m = &mut self.cyl[c];
         match kind {
             EventKind::Ivo => {
@@ -246,7 +248,11 @@ impl Modes {
                 let o = engine.layout.cyl[c];
                 let omega = y[engine.layout.crank + 1];
                 let rack = y[engine.layout.gov + gov::RACK];
-                let fuel = engine.fuel_per_stroke(rack, omega) * engine.cyl_fuel_factor[c];
+                let fuel = if engine.copy_cylinder1_fuel && c != 0 {
+                    copied_fuel
+                } else {
+                    engine.fuel_per_stroke(rack, omega) * engine.cyl_fuel_factor[c]
+                };
                 let dur = engine.injection_duration(fuel);
                 m.fuel_cycle = fuel;
                 m.inj_rate_per_rad = if fuel > 0.0 { fuel / dur } else { 0.0 };

@@ -88,6 +88,10 @@ pub fn validate(
     let mut mean = model.clone();
     mean.friction.model = "mean_fmep".into();
     add("mean_fmep", &mean, load("load_10_75_1180rpm.json")?)?;
+    let mut single = Simulation::new(model, &load("load_10_75_1180rpm.json")?, model_dir)?;
+    single.engine.copy_cylinder1_fuel = true;
+    single.progress = false;
+    sims.push(("single".into(), single));
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads.max(1)).build().ok();
     let run = |(label, sim): (String, Simulation)| {
         let steady = label.starts_with("steady");
@@ -171,6 +175,32 @@ pub fn validate(
             -12.0,
             d,
             12.0,
+            "predicted",
+        ));
+    }
+    if let (Some(multi), Some(single)) = (get("oil"), get("single")) {
+        // Largest fuel difference between cylinders in one of the first 5 transient cycles.
+        let spread = multi
+            .cycles
+            .iter()
+            .take(5)
+            .map(|c| {
+                let (lo, hi) = c.fuel_mg.iter().fold((f64::INFINITY, 0.0_f64), |(a, b), f| (a.min(*f), b.max(*f)));
+                100.0 * (hi - lo) / lo.max(1e-9)
+            })
+            .fold(0.0, f64::max);
+        rows.push(row(
+            "10→75 %: fuel spread between cylinders, first 5 cycles [%] (10 or more)",
+            10.0,
+            spread,
+            f64::INFINITY,
+            "predicted",
+        ));
+        rows.push(row(
+            "single-cylinder (all copy cylinder 1) vs multi-cylinder: max droop difference [rpm] (reported)",
+            f64::NAN,
+            max_droop_rpm(single) - max_droop_rpm(multi),
+            f64::INFINITY,
             "predicted",
         ));
     }
