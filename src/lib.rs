@@ -30,6 +30,7 @@ pub mod error;
 pub mod fit;
 pub mod mechanisms;
 pub mod physics;
+pub mod pressure;
 pub mod scalar;
 pub mod sim;
 pub mod solver;
