@@ -148,14 +148,8 @@ impl Rhs<'_> {
             Some(ht) => woschni_motored_heat_flow(g.bore, p, t, self.sp, heat_transfer_area(g, v), ht),
             None => S::zero(),
         };
-        let mdot = blowby_mass_flow(
-            self.case.blowby_cda_m2,
-            p,
-            t,
-            self.r,
-            self.gas.gamma(t, x0),
-            self.case.p_crankcase_pa,
-        );
+        let mdot =
+            blowby_mass_flow(self.case.blowby_cda_m2, p, t, self.r, self.gas.gamma(t, x0), self.case.p_crankcase_pa);
         let hdot = mdot * self.gas.h_sensible(t, x0);
         dy[0] = -(p * dv) - (q + hdot) / self.omega;
         dy[1] = -mdot / self.omega;
@@ -210,13 +204,14 @@ pub fn solve_closed_motored(
                 }
             },
         )
-        .init(move |_p, _t, y| {
-            y[0] = u0;
-            y[1] = m0;
-            for i in 2..NS {
-                y[i] = 0.0;
-            }
-        }, NS)
+        .init(
+            move |_p, _t, y| {
+                y[0] = u0;
+                y[1] = m0;
+                y[2..NS].fill(0.0);
+            },
+            NS,
+        )
         .build()
         .map_err(|e| e.to_string())?;
     let mut solver = problem.bdf::<NalgebraLU<f64>>().map_err(|e| e.to_string())?;
@@ -296,7 +291,9 @@ mod tests {
         let ht = MotoredHeatTransfer { t_wall_k: 400.0, scale: 1.0 };
         let sol = solve_closed_motored(&case(Some(ht.clone()), 0.0), &grid(), 1e-8).unwrap();
         let b = peak(&sol);
-        let c = peak(&solve_closed_motored(&case(Some(MotoredHeatTransfer { scale: 2.0, ..ht }), 0.0), &grid(), 1e-8).unwrap());
+        let c = peak(
+            &solve_closed_motored(&case(Some(MotoredHeatTransfer { scale: 2.0, ..ht }), 0.0), &grid(), 1e-8).unwrap(),
+        );
         assert!(b.0 < a.0 && c.0 < b.0, "peaks {a:?} {b:?} {c:?}");
         assert!(a.1.abs() < 0.11 && b.1 < 0.0 && c.1 < b.1, "peak angles {a:?} {b:?} {c:?}");
         // The gas first receives heat (T < T_w early in compression), then loses it.

@@ -191,7 +191,7 @@ pub fn import_cli(txt: &Path, out_csv: &Path, first_cycle: u32, n_cycles: usize)
     let mean = part.ensemble_mean();
     let (i, pk) = mean.iter().enumerate().fold((0, f64::MIN), |a, (i, &p)| if p > a.1 { (i, p) } else { a });
     Ok(format!(
-        "imported {} of {} cycles (cycles {}–{}) from {}: {} angles {}…{}° ATDC step {}°, ensemble peak {:.2} bar at {:.1}° ATDC\nwrote {} and {}",
+        "imported {} of {} cycles (cycles {}–{}) from {}: {} angles {}…{}° ATDC step {:.3}°, ensemble peak {:.2} bar at {:.1}° ATDC\nwrote {} and {}",
         part.n_cycles(),
         all.n_cycles(),
         first_cycle,

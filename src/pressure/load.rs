@@ -240,13 +240,7 @@ pub fn parse_pressure_csv(text: &str, file: &str, inputs: TestInputs) -> Result<
             return Err(err(
                 c.lines.first().copied(),
                 Some("crank_deg"),
-                format!(
-                    "cycle {} covers {}…{}° in {} rows",
-                    c.id,
-                    c.th[0],
-                    c.th[c.th.len() - 1],
-                    c.th.len()
-                ),
+                format!("cycle {} covers {}…{}° in {} rows", c.id, c.th[0], c.th[c.th.len() - 1], c.th.len()),
                 format!(
                     "the grid of cycle {}: {}…{}° in {} rows",
                     c0.id,
@@ -376,7 +370,14 @@ mod tests {
 
     #[test]
     fn garbage_does_not_panic() {
-        for s in ["", "\n\n", "cycle,crank_deg\n1,2\n", "cycle,crank_deg,p_cyl1_bar\nx,y,z\n", "a,b,c\n1,2,3,4\n", "cycle,crank_deg,p_cyl1_bar\n1,0,1,2\n"] {
+        for s in [
+            "",
+            "\n\n",
+            "cycle,crank_deg\n1,2\n",
+            "cycle,crank_deg,p_cyl1_bar\nx,y,z\n",
+            "a,b,c\n1,2,3,4\n",
+            "cycle,crank_deg,p_cyl1_bar\n1,0,1,2\n",
+        ] {
             assert!(parse(s).is_err(), "{s:?} should be rejected");
         }
         let interleaved = good().replacen("1,-0.2,", "2,-0.2,", 1);

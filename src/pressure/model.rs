@@ -13,13 +13,8 @@ use serde::{Deserialize, Serialize};
 use std::path::Path;
 
 /// The mechanisms of the catalogue that act on a pressure-only trace, in catalogue order.
-pub const PRESSURE_MECHANISMS: [&str; 5] = [
-    "heat_transfer_scale",
-    "blowby",
-    "effective_compression_ratio",
-    "pressure_tdc_offset",
-    "pressure_pegging_offset",
-];
+pub const PRESSURE_MECHANISMS: [&str; 5] =
+    ["heat_transfer_scale", "blowby", "effective_compression_ratio", "pressure_tdc_offset", "pressure_pegging_offset"];
 
 /// Crank-angle margin kept inside IVC…EVO for the analysis window [°]: larger than the
 /// bound of `pressure_tdc_offset` (3°), so a shifted trace is still inside the simulation.
@@ -225,21 +220,52 @@ pub fn validate_pressure_model(m: &PressureModel) -> Vec<Issue> {
     let e = &m.engine;
     range(&mut is, "engine.bore_mm", e.bore_mm, 10.0, 1000.0, "a bore in mm");
     range(&mut is, "engine.stroke_mm", e.stroke_mm, 10.0, 2000.0, "a stroke in mm");
-    range(&mut is, "engine.conrod_mm", e.conrod_mm, 0.5 * e.stroke_mm.max(10.0), 10000.0, "a rod longer than the crank radius, in mm");
+    range(
+        &mut is,
+        "engine.conrod_mm",
+        e.conrod_mm,
+        0.5 * e.stroke_mm.max(10.0),
+        10000.0,
+        "a rod longer than the crank radius, in mm",
+    );
     range(&mut is, "engine.compression_ratio", e.compression_ratio, 4.0, 40.0, "a compression ratio");
-    range(&mut is, "engine.ivc_deg_atdc", e.ivc_deg_atdc, -240.0, -60.0, "an intake closing in ° ATDC (before firing TDC)");
+    range(
+        &mut is,
+        "engine.ivc_deg_atdc",
+        e.ivc_deg_atdc,
+        -240.0,
+        -60.0,
+        "an intake closing in ° ATDC (before firing TDC)",
+    );
     range(&mut is, "engine.evo_deg_atdc", e.evo_deg_atdc, 60.0, 240.0, "an exhaust opening in ° ATDC");
     let o = &m.operating_point;
     range(&mut is, "operating_point.speed_rpm", o.speed_rpm, 50.0, 20000.0, "an engine speed in rpm");
-    range(&mut is, "operating_point.intake_pressure_bar", o.intake_pressure_bar, 0.2, 10.0, "an absolute pressure in bar");
+    range(
+        &mut is,
+        "operating_point.intake_pressure_bar",
+        o.intake_pressure_bar,
+        0.2,
+        10.0,
+        "an absolute pressure in bar",
+    );
     range(&mut is, "operating_point.t_ivc_k", o.t_ivc_k, 200.0, 1000.0, "a temperature at IVC in K");
-    range(&mut is, "operating_point.crankcase_pressure_bar", o.crankcase_pressure_bar, 0.2, 10.0, "an absolute pressure in bar");
+    range(
+        &mut is,
+        "operating_point.crankcase_pressure_bar",
+        o.crankcase_pressure_bar,
+        0.2,
+        10.0,
+        "an absolute pressure in bar",
+    );
     let h = &m.heat_transfer;
     if !["woschni_motored", "adiabatic"].contains(&h.correlation.as_str()) {
         push(
             &mut is,
             "heat_transfer.correlation",
-            format!("\"{}\" is not a known option: expected one of [\"woschni_motored\", \"adiabatic\"]", h.correlation),
+            format!(
+                "\"{}\" is not a known option: expected one of [\"woschni_motored\", \"adiabatic\"]",
+                h.correlation
+            ),
         );
     }
     range(&mut is, "heat_transfer.wall_temperature_k", h.wall_temperature_k, 250.0, 900.0, "a wall temperature in K");
@@ -326,7 +352,12 @@ impl PressureModel {
         let heat = (self.heat_transfer.correlation == "woschni_motored")
             .then_some(MotoredHeatTransfer { t_wall_k: c.t_wall_k, scale: v.0[0] });
         ClosedMotoredCase {
-            geom: CrankGeometry::new(e.bore_mm * 1e-3, e.stroke_mm * 1e-3, e.conrod_mm * 1e-3, e.compression_ratio + v.0[2]),
+            geom: CrankGeometry::new(
+                e.bore_mm * 1e-3,
+                e.stroke_mm * 1e-3,
+                e.conrod_mm * 1e-3,
+                e.compression_ratio + v.0[2],
+            ),
             ivc_deg: e.ivc_deg_atdc,
             evo_deg: e.evo_deg_atdc,
             speed_rpm: c.speed_rpm,
@@ -341,7 +372,13 @@ impl PressureModel {
     /// The pressure trace the sensor would record [bar] at `angles_deg`, with the mechanism
     /// values `v`: the engine mechanisms change the simulation; `pressure_tdc_offset` reads
     /// the true trace at θ + offset, `pressure_pegging_offset` adds a constant.
-    pub fn recorded_trace(&self, c: &Conditions, v: &MechValues, angles_deg: &[f64], rtol: f64) -> Result<Vec<f64>, String> {
+    pub fn recorded_trace(
+        &self,
+        c: &Conditions,
+        v: &MechValues,
+        angles_deg: &[f64],
+        rtol: f64,
+    ) -> Result<Vec<f64>, String> {
         let shifted: Vec<f64> = angles_deg.iter().map(|a| a + v.0[3]).collect();
         let s = super::closed::solve_closed_motored(&self.closed_case(c, v), &shifted, rtol)?;
         Ok(s.p_pa.iter().map(|p| p * 1e-5 + v.0[4]).collect())
