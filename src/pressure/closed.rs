@@ -31,74 +31,74 @@ const NS: usize = 6;
 /// Woschni heat transfer of a motored cycle.
 #[derive(Clone, Debug)]
 pub struct MotoredHeatTransfer {
-    /// Wall temperature, one for all surfaces [K].
+    /// Wall temperature, one for all surfaces \[K\].
     pub t_wall_k: f64,
-    /// Multiplier on the heat-transfer coefficient (mechanism `heat_transfer_scale`) [-].
+    /// Multiplier on the heat-transfer coefficient (mechanism `heat_transfer_scale`) \[-\].
     pub scale: f64,
 }
 
-/// Inputs of one closed motored cycle [SI].
+/// Inputs of one closed motored cycle \[SI\].
 #[derive(Clone, Debug)]
 pub struct ClosedMotoredCase {
     /// Slider-crank geometry (clearance volume from the effective compression ratio).
     pub geom: CrankGeometry,
-    /// IVC [° ATDC].
+    /// IVC \[° ATDC\].
     pub ivc_deg: f64,
-    /// EVO [° ATDC].
+    /// EVO \[° ATDC\].
     pub evo_deg: f64,
-    /// Engine speed [rpm].
+    /// Engine speed \[rpm\].
     pub speed_rpm: f64,
-    /// Pressure at IVC [Pa].
+    /// Pressure at IVC \[Pa\].
     pub p_ivc_pa: f64,
-    /// Temperature at IVC [K].
+    /// Temperature at IVC \[K\].
     pub t_ivc_k: f64,
     /// Wall heat transfer; `None` = adiabatic.
     pub heat: Option<MotoredHeatTransfer>,
-    /// Effective blowby area C_d·A [m²] (0: none).
+    /// Effective blowby area C_d·A \[m²\] (0: none).
     pub blowby_cda_m2: f64,
-    /// Crankcase pressure [Pa].
+    /// Crankcase pressure \[Pa\].
     pub p_crankcase_pa: f64,
 }
 
 /// Solution of [`solve_closed_motored`] at the output angles.
 #[derive(Clone, Debug, Default)]
 pub struct ClosedMotoredSolution {
-    /// Output angles [° ATDC].
+    /// Output angles \[° ATDC\].
     pub theta_deg: Vec<f64>,
-    /// Cylinder pressure [Pa].
+    /// Cylinder pressure \[Pa\].
     pub p_pa: Vec<f64>,
-    /// Gas temperature [K].
+    /// Gas temperature \[K\].
     pub t_k: Vec<f64>,
-    /// Trapped mass [kg].
+    /// Trapped mass \[kg\].
     pub mass_kg: Vec<f64>,
-    /// Mass leaked since IVC [kg].
+    /// Mass leaked since IVC \[kg\].
     pub leaked_kg: Vec<f64>,
-    /// Sensible internal energy [J].
+    /// Sensible internal energy \[J\].
     pub u_j: Vec<f64>,
-    /// Heat to the walls since IVC [J].
+    /// Heat to the walls since IVC \[J\].
     pub q_wall_j: Vec<f64>,
-    /// Work done by the gas since IVC [J].
+    /// Work done by the gas since IVC \[J\].
     pub work_j: Vec<f64>,
-    /// Enthalpy leaked since IVC [J].
+    /// Enthalpy leaked since IVC \[J\].
     pub h_leaked_j: Vec<f64>,
-    /// Trapped mass at IVC [kg].
+    /// Trapped mass at IVC \[kg\].
     pub mass_ivc_kg: f64,
-    /// U at IVC [J].
+    /// U at IVC \[J\].
     pub u_ivc_j: f64,
 }
 
-/// Heat-transfer area of a flat-crowned cylinder, A = 2 A_p + 4 V/B [m²]: head and piston
+/// Heat-transfer area of a flat-crowned cylinder, A = 2 A_p + 4 V/B \[m²\]: head and piston
 /// crown (A_p = π B²/4 each) plus the liner wetted by the gas column of height V/A_p
-/// (Heywood 1988 §12.4, bowl and valve-pocket areas neglected). V [m³], B [m].
+/// (Heywood 1988 §12.4, bowl and valve-pocket areas neglected). V \[m³\], B \[m\].
 pub fn heat_transfer_area(geom: &CrankGeometry, volume_m3: f64) -> f64 {
     2.0 * geom.piston_area() + 4.0 * volume_m3 / geom.bore
 }
 
-/// Motored Woschni wall heat flow Q̇ = s · h · A · (T − T_w) [W], positive gas → wall, with
-/// h = 3.26 B^−0.2 p[kPa]^0.8 T^−0.55 w^0.8 [W/(m² K)] and w = C1 S̄p, C1 = 2.28 (closed
+/// Motored Woschni wall heat flow Q̇ = s · h · A · (T − T_w) \[W\], positive gas → wall, with
+/// h = 3.26 B^−0.2 p\[kPa\]^0.8 T^−0.55 w^0.8 \[W/(m² K)\] and w = C1 S̄p, C1 = 2.28 (closed
 /// valves, no swirl), C2 = 0 (motored: p = p_mot, Woschni 1967, SAE 670931; Heywood 1988
-/// eq. 12.19; the coefficient function is [`Woschni::h`]). p [Pa], T, T_w [K], S̄p mean
-/// piston speed [m/s], A [m²], s the `heat_transfer_scale` multiplier [-].
+/// eq. 12.19; the coefficient function is [`Woschni::h`]). p \[Pa\], T, T_w \[K\], S̄p mean
+/// piston speed \[m/s\], A \[m²\], s the `heat_transfer_scale` multiplier \[-\].
 pub fn woschni_motored_heat_flow<S: Scalar>(
     bore_m: f64,
     p_pa: S,
@@ -114,9 +114,9 @@ pub fn woschni_motored_heat_flow<S: Scalar>(
     h * (t_k - ht.t_wall_k) * (area_m2 * ht.scale)
 }
 
-/// Blowby mass flow past the rings to the crankcase [kg/s]: isentropic nozzle of effective
-/// area C_d·A [m²] from the cylinder (p [Pa], T [K], R [J/(kg K)], γ) to the crankcase
-/// pressure p_cc [Pa], choked below the critical ratio ([`mass_flux_forward`], Heywood 1988
+/// Blowby mass flow past the rings to the crankcase \[kg/s\]: isentropic nozzle of effective
+/// area C_d·A \[m²\] from the cylinder (p \[Pa\], T \[K\], R \[J/(kg K)\], γ) to the crankcase
+/// pressure p_cc \[Pa\], choked below the critical ratio ([`mass_flux_forward`], Heywood 1988
 /// App. C eqs. C.8–C.9). Outflow only: when p ≤ p_cc (late expansion of a motored cycle) the
 /// flow is zero — reverse blowby is neglected, which keeps the trapped mass monotone.
 pub fn blowby_mass_flow<S: Scalar>(cda_m2: f64, p_pa: S, t_k: S, r: f64, gamma: S, p_cc_pa: f64) -> S {
@@ -160,8 +160,8 @@ impl Rhs<'_> {
     }
 }
 
-/// Solve the closed motored cycle from IVC and return the state at `out_deg` [° ATDC]
-/// (increasing, within [IVC, EVO]). `rtol` is the relative tolerance of the BDF (nalgebra
+/// Solve the closed motored cycle from IVC and return the state at `out_deg` \[° ATDC\]
+/// (increasing, within \[IVC, EVO\]). `rtol` is the relative tolerance of the BDF (nalgebra
 /// dense LU; exact J·v by forward-mode AD through the same right-hand side).
 pub fn solve_closed_motored(
     case: &ClosedMotoredCase,

@@ -33,17 +33,17 @@ pub struct TestInputs {
     pub source: String,
     /// Whether the trace is motored (no fuel). The closed-cycle model only does motored traces.
     pub motored: bool,
-    /// Engine speed [rpm].
+    /// Engine speed \[rpm\].
     pub speed_rpm: f64,
-    /// Intake (manifold) pressure [bar, absolute].
+    /// Intake (manifold) pressure \[bar, absolute\].
     pub intake_pressure_bar: f64,
-    /// Intake air temperature [K], if measured.
+    /// Intake air temperature \[K\], if measured.
     pub intake_temperature_k: Option<f64>,
-    /// Combustion-chamber wall temperature [K], if measured.
+    /// Combustion-chamber wall temperature \[K\], if measured.
     pub wall_temperature_k: Option<f64>,
-    /// Pressure-sensor noise σ [bar] from the sensor's specification, if known.
+    /// Pressure-sensor noise σ \[bar\] from the sensor's specification, if known.
     pub sensor_noise_bar: Option<f64>,
-    /// Smallest pressure step the acquisition resolves [bar], if known.
+    /// Smallest pressure step the acquisition resolves \[bar\], if known.
     pub sensor_resolution_bar: Option<f64>,
     /// Free-text notes (how each value was obtained).
     #[serde(default)]
@@ -53,11 +53,11 @@ pub struct TestInputs {
 /// Cycles of cylinder pressure on one crank-angle grid.
 #[derive(Clone, Debug)]
 pub struct PressureData {
-    /// Crank angle [° ATDC of firing TDC], strictly increasing, uniform step.
+    /// Crank angle \[° ATDC of firing TDC\], strictly increasing, uniform step.
     pub crank_deg: Vec<f64>,
     /// Cycle numbers as in the file.
     pub cycle_ids: Vec<u32>,
-    /// Pressure [bar], `p_bar[cycle][angle]`.
+    /// Pressure \[bar\], `p_bar\[cycle\]\[angle\]`.
     pub p_bar: Vec<Vec<f64>>,
     /// The known test inputs.
     pub inputs: TestInputs,
@@ -77,28 +77,28 @@ pub struct NoiseEstimate {
     pub n_cycles: usize,
     /// Points per cycle used.
     pub n_points: usize,
-    /// σ of the per-sample (white) part [bar].
+    /// σ of the per-sample (white) part \[bar\].
     pub white_bar: f64,
-    /// σ of the per-cycle constant (pegging scatter) [bar].
+    /// σ of the per-cycle constant (pegging scatter) \[bar\].
     pub offset_bar: f64,
-    /// Total cycle-to-cycle σ, sqrt(white² + offset²) [bar].
+    /// Total cycle-to-cycle σ, sqrt(white² + offset²) \[bar\].
     pub total_bar: f64,
-    /// High-frequency (second-difference) estimator [bar].
+    /// High-frequency (second-difference) estimator \[bar\].
     pub hf_bar: f64,
     /// One line saying how it was estimated.
     pub method: String,
 }
 
 impl NoiseEstimate {
-    /// Noise of the ensemble mean of `n_cycles` cycles at one angle, white part [bar].
+    /// Noise of the ensemble mean of `n_cycles` cycles at one angle, white part \[bar\].
     pub fn mean_white_bar(&self) -> f64 {
         self.white_bar / (self.n_cycles as f64).sqrt()
     }
-    /// Noise of the ensemble mean's common offset [bar].
+    /// Noise of the ensemble mean's common offset \[bar\].
     pub fn mean_offset_bar(&self) -> f64 {
         self.offset_bar / (self.n_cycles as f64).sqrt()
     }
-    /// Expected RMS of the residual of a perfect model against the ensemble mean [bar].
+    /// Expected RMS of the residual of a perfect model against the ensemble mean \[bar\].
     pub fn mean_total_bar(&self) -> f64 {
         self.total_bar / (self.n_cycles as f64).sqrt()
     }
@@ -117,12 +117,12 @@ impl PressureData {
         self.p_bar.len()
     }
 
-    /// Crank-angle step [°].
+    /// Crank-angle step \[°\].
     pub fn step_deg(&self) -> f64 {
         if self.crank_deg.len() < 2 { f64::NAN } else { self.crank_deg[1] - self.crank_deg[0] }
     }
 
-    /// Ensemble mean over the cycles at each angle [bar].
+    /// Ensemble mean over the cycles at each angle \[bar\].
     pub fn ensemble_mean(&self) -> Vec<f64> {
         let n = self.n_cycles().max(1) as f64;
         (0..self.crank_deg.len()).map(|i| self.p_bar.iter().map(|c| c[i]).sum::<f64>() / n).collect()

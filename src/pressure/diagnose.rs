@@ -71,7 +71,7 @@ pub struct CandidateScore {
     /// The added parameter ended at its neutral value: the same model as the one it extends,
     /// so it is never accepted (a lower BIC would only be better convergence of the others).
     pub at_neutral: bool,
-    /// RMSE of this candidate model against the validation ensemble mean [bar] (forward
+    /// RMSE of this candidate model against the validation ensemble mean \[bar\] (forward
     /// steps only).
     pub validation_rmse: Option<f64>,
     /// The fit failed (then χ² and BIC are infinite).
@@ -96,9 +96,9 @@ pub struct SelectionStep {
     pub tried: Vec<CandidateScore>,
     /// The mechanism added or removed, if that lowered the BIC.
     pub accepted: Option<String>,
-    /// RMSE of the model after this step against the fit ensemble mean [bar].
+    /// RMSE of the model after this step against the fit ensemble mean \[bar\].
     pub fit_rmse_after: Option<f64>,
-    /// RMSE of the model after this step against the validation ensemble mean [bar]: the
+    /// RMSE of the model after this step against the validation ensemble mean \[bar\]: the
     /// held-out value of each nested model along the selection path.
     pub validation_rmse_after: Option<f64>,
 }
@@ -138,9 +138,9 @@ pub struct Correlation {
 pub struct Gain {
     /// Cycles of the validation data.
     pub validation_cycles: Vec<u32>,
-    /// RMSE of the base model against the validation ensemble mean, per channel [bar].
+    /// RMSE of the base model against the validation ensemble mean, per channel \[bar\].
     pub validation_rmse_before: BTreeMap<String, f64>,
-    /// RMSE of the extended model, per channel [bar].
+    /// RMSE of the extended model, per channel \[bar\].
     pub validation_rmse_after: BTreeMap<String, f64>,
     /// (before − after)/before × 100, per channel.
     pub percent: BTreeMap<String, f64>,
@@ -160,15 +160,15 @@ pub struct MetricsSet {
 /// Traces for the figure (not serialised).
 #[derive(Clone, Debug, Default)]
 pub struct Traces {
-    /// Angles of the window [° ATDC].
+    /// Angles of the window \[° ATDC\].
     pub theta_deg: Vec<f64>,
-    /// Ensemble mean of the fit cycles [bar].
+    /// Ensemble mean of the fit cycles \[bar\].
     pub measured: Vec<f64>,
-    /// Ensemble mean of the validation cycles [bar].
+    /// Ensemble mean of the validation cycles \[bar\].
     pub validation: Vec<f64>,
-    /// Base model [bar].
+    /// Base model \[bar\].
     pub base: Vec<f64>,
-    /// Extended model [bar].
+    /// Extended model \[bar\].
     pub extended: Vec<f64>,
 }
 
@@ -183,7 +183,7 @@ pub struct PressureReport {
     pub validation_file: String,
     /// The channel.
     pub channel: String,
-    /// Analysis window [° ATDC].
+    /// Analysis window \[° ATDC\].
     pub window_deg: [f64; 2],
     /// Points in the window (N of the BIC).
     pub n_points: usize,
@@ -195,7 +195,7 @@ pub struct PressureReport {
     pub noise: NoiseEstimate,
     /// How the noise enters χ².
     pub noise_model: String,
-    /// RMS error of the base model on the fit data, per channel [bar].
+    /// RMS error of the base model on the fit data, per channel \[bar\].
     pub baseline_rmse: BTreeMap<String, f64>,
     /// Error of the base model on the fit data.
     pub baseline: ErrorMetrics,

@@ -8,10 +8,10 @@ use super::data::{PressureData, TestInputs};
 use super::error::PressureError;
 use std::path::Path;
 
-/// Speed of the Yanmar motoring file [rpm]: not stated separately; the fired point's speed
+/// Speed of the Yanmar motoring file \[rpm\]: not stated separately; the fired point's speed
 /// from `Input Required for HR2022.xlsx` is the best estimate (data README).
 pub const YANMAR_SPEED_RPM: f64 = 1799.90256;
-/// Intake pressure of the Yanmar test [bar] (sheet: 101325 Pa).
+/// Intake pressure of the Yanmar test \[bar\] (sheet: 101325 Pa).
 pub const YANMAR_INTAKE_BAR: f64 = 1.01325;
 
 /// Read a Yanmar-layout text file into [`PressureData`] (cycles numbered 1, 2, … by column).
@@ -149,7 +149,7 @@ pub fn parse_yanmar_txt(text: &str, file: &str) -> Result<PressureData, Pressure
     Ok(PressureData { crank_deg, cycle_ids: (1..=n_cyc as u32).collect(), p_bar, inputs })
 }
 
-/// The most frequent step between sorted distinct pressure values [bar], counted in units
+/// The most frequent step between sorted distinct pressure values \[bar\], counted in units
 /// of 1e-5 bar (the file's printed precision), ignoring steps below 1e-4 bar (print
 /// rounding); `None` when there is no clear quantisation.
 pub fn estimate_resolution(p_bar: &[Vec<f64>]) -> Option<f64> {

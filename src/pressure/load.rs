@@ -11,7 +11,7 @@ use std::path::Path;
 pub const P_MAX_PLAUSIBLE_BAR: f64 = 400.0;
 /// The highest pressure of a real trace (motored or fired) exceeds this; below, MPa.
 pub const P_PEAK_MIN_BAR: f64 = 3.0;
-/// Lowest plausible value [bar]: absolute pressure with sensor noise, not a gauge pressure.
+/// Lowest plausible value \[bar\]: absolute pressure with sensor noise, not a gauge pressure.
 pub const P_MIN_PLAUSIBLE_BAR: f64 = -5.0;
 /// Relative tolerance on the crank-angle step.
 const STEP_TOL: f64 = 1e-6;

@@ -3,11 +3,11 @@
 use crate::physics::kinematics::CrankGeometry;
 use serde::Serialize;
 
-/// Compression window of the polytropic fit [° ATDC].
+/// Compression window of the polytropic fit \[° ATDC\].
 pub const COMPRESSION_WINDOW_DEG: (f64, f64) = (-100.0, -30.0);
-/// Expansion window of the polytropic fit [° ATDC].
+/// Expansion window of the polytropic fit \[° ATDC\].
 pub const EXPANSION_WINDOW_DEG: (f64, f64) = (30.0, 100.0);
-/// Width of the residual bins [°].
+/// Width of the residual bins \[°\].
 pub const BIN_DEG: f64 = 20.0;
 /// Points within this fraction of the peak enter the parabola of the peak angle.
 pub const PEAK_FIT_FRACTION: f64 = 0.02;
@@ -15,31 +15,31 @@ pub const PEAK_FIT_FRACTION: f64 = 0.02;
 /// Metrics of one trace.
 #[derive(Clone, Debug, Serialize)]
 pub struct TraceMetrics {
-    /// Highest sample [bar].
+    /// Highest sample \[bar\].
     pub peak_bar: f64,
-    /// Its angle on the grid [° ATDC].
+    /// Its angle on the grid \[° ATDC\].
     pub peak_deg: f64,
-    /// Vertex of a least-squares parabola through the samples within 2 % of the peak [° ATDC]
+    /// Vertex of a least-squares parabola through the samples within 2 % of the peak \[° ATDC\]
     /// (less sensitive to noise than the grid maximum).
     pub peak_deg_fit: f64,
-    /// Thermodynamic loss angle: how far before TDC the motored peak lies, −peak_deg_fit [°].
+    /// Thermodynamic loss angle: how far before TDC the motored peak lies, −peak_deg_fit \[°\].
     pub loss_angle_deg: f64,
-    /// Polytropic exponent of compression, −d ln p/d ln V over −100…−30° [-].
+    /// Polytropic exponent of compression, −d ln p/d ln V over −100…−30° \[-\].
     pub n_compression: f64,
-    /// Polytropic exponent of expansion over +30…+100° [-].
+    /// Polytropic exponent of expansion over +30…+100° \[-\].
     pub n_expansion: f64,
 }
 
 /// Error of a model trace against a measured one over the window.
 #[derive(Clone, Debug, Serialize)]
 pub struct ErrorMetrics {
-    /// Root-mean-square error over the grid points (one per 0.2 °CA here) [bar].
+    /// Root-mean-square error over the grid points (one per 0.2 °CA here) \[bar\].
     pub rmse_bar: f64,
-    /// Mean of model − measured [bar].
+    /// Mean of model − measured \[bar\].
     pub bias_bar: f64,
-    /// Largest |model − measured| [bar] …
+    /// Largest |model − measured| \[bar\] …
     pub worst_bar: f64,
-    /// … and its angle [° ATDC].
+    /// … and its angle \[° ATDC\].
     pub worst_deg: f64,
     /// RMSE and bias per crank-angle bin, worst first in [`ErrorMetrics::worst_bins`].
     pub bins: Vec<Bin>,
@@ -48,15 +48,15 @@ pub struct ErrorMetrics {
 /// One crank-angle bin of the residual.
 #[derive(Clone, Debug, Serialize)]
 pub struct Bin {
-    /// Start [° ATDC].
+    /// Start \[° ATDC\].
     pub from_deg: f64,
-    /// End [° ATDC].
+    /// End \[° ATDC\].
     pub to_deg: f64,
-    /// RMSE in the bin [bar].
+    /// RMSE in the bin \[bar\].
     pub rmse_bar: f64,
-    /// Mean error in the bin [bar].
+    /// Mean error in the bin \[bar\].
     pub bias_bar: f64,
-    /// Share of the window's sum of squares in this bin [-].
+    /// Share of the window's sum of squares in this bin \[-\].
     pub share: f64,
 }
 
@@ -80,7 +80,7 @@ fn slope(x: &[f64], y: &[f64]) -> f64 {
 }
 
 /// Polytropic exponent n = −slope of ln p against ln V by least squares over `window`
-/// [° ATDC] (points with p ≤ 0 skipped). NaN with fewer than 3 points.
+/// \[° ATDC\] (points with p ≤ 0 skipped). NaN with fewer than 3 points.
 pub fn polytropic_exponent(geom: &CrankGeometry, theta_deg: &[f64], p_bar: &[f64], window: (f64, f64)) -> f64 {
     let (mut lv, mut lp) = (Vec::new(), Vec::new());
     for (t, p) in theta_deg.iter().zip(p_bar) {
@@ -129,7 +129,7 @@ pub fn trace_metrics(geom: &CrankGeometry, theta_deg: &[f64], p_bar: &[f64]) -> 
     }
 }
 
-/// Error of `model` against `measured` (same grid) [bar], with [`BIN_DEG`] bins from the
+/// Error of `model` against `measured` (same grid) \[bar\], with [`BIN_DEG`] bins from the
 /// first angle.
 pub fn error_metrics(theta_deg: &[f64], model: &[f64], measured: &[f64]) -> ErrorMetrics {
     let e: Vec<f64> = model.iter().zip(measured).map(|(m, d)| m - d).collect();

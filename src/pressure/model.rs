@@ -16,7 +16,7 @@ use std::path::Path;
 pub const PRESSURE_MECHANISMS: [&str; 5] =
     ["heat_transfer_scale", "blowby", "effective_compression_ratio", "pressure_tdc_offset", "pressure_pegging_offset"];
 
-/// Crank-angle margin kept inside IVC…EVO for the analysis window [°]: larger than the
+/// Crank-angle margin kept inside IVC…EVO for the analysis window \[°\]: larger than the
 /// bound of `pressure_tdc_offset` (3°), so a shifted trace is still inside the simulation.
 pub const WINDOW_MARGIN_DEG: f64 = 5.0;
 
@@ -43,21 +43,21 @@ pub struct PressureModel {
     pub mechanisms: MechanismsCfg,
 }
 
-/// Geometry [mm] and valve events [° ATDC of firing TDC].
+/// Geometry \[mm\] and valve events \[° ATDC of firing TDC\].
 #[derive(Clone, Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct EngineCfg {
-    /// Bore [mm].
+    /// Bore \[mm\].
     pub bore_mm: f64,
-    /// Stroke [mm].
+    /// Stroke \[mm\].
     pub stroke_mm: f64,
-    /// Connecting rod, centre to centre [mm].
+    /// Connecting rod, centre to centre \[mm\].
     pub conrod_mm: f64,
-    /// Nominal (geometric) compression ratio [-].
+    /// Nominal (geometric) compression ratio \[-\].
     pub compression_ratio: f64,
-    /// Intake valve closing [° ATDC] (negative: before firing TDC).
+    /// Intake valve closing \[° ATDC\] (negative: before firing TDC).
     pub ivc_deg_atdc: f64,
-    /// Exhaust valve opening [° ATDC].
+    /// Exhaust valve opening \[° ATDC\].
     pub evo_deg_atdc: f64,
 }
 
@@ -65,13 +65,13 @@ pub struct EngineCfg {
 #[derive(Clone, Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct OperatingPointCfg {
-    /// Engine speed [rpm].
+    /// Engine speed \[rpm\].
     pub speed_rpm: f64,
-    /// Intake pressure [bar, absolute]; the pressure at IVC is taken equal to it.
+    /// Intake pressure \[bar, absolute\]; the pressure at IVC is taken equal to it.
     pub intake_pressure_bar: f64,
-    /// Estimated gas temperature at IVC [K].
+    /// Estimated gas temperature at IVC \[K\].
     pub t_ivc_k: f64,
-    /// Crankcase pressure, the sink of the blowby [bar, absolute].
+    /// Crankcase pressure, the sink of the blowby \[bar, absolute\].
     pub crankcase_pressure_bar: f64,
 }
 
@@ -81,7 +81,7 @@ pub struct OperatingPointCfg {
 pub struct HeatTransferCfg {
     /// `woschni_motored` (Woschni 1967, C1 = 2.28, C2 = 0) or `adiabatic`.
     pub correlation: String,
-    /// Wall temperature [K], all surfaces.
+    /// Wall temperature \[K\], all surfaces.
     pub wall_temperature_k: f64,
 }
 
@@ -89,35 +89,35 @@ pub struct HeatTransferCfg {
 #[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct HeatTransferScaleCfg {
-    /// Multiplier on the heat-transfer coefficient [-].
+    /// Multiplier on the heat-transfer coefficient \[-\].
     pub scale: f64,
 }
 /// `blowby` block.
 #[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct BlowbyCfg {
-    /// Effective leak area C_d·A [mm²].
+    /// Effective leak area C_d·A \[mm²\].
     pub area_mm2: f64,
 }
 /// `effective_compression_ratio` block.
 #[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct EffectiveCrCfg {
-    /// Change of the compression ratio [-].
+    /// Change of the compression ratio \[-\].
     pub delta: f64,
 }
 /// `pressure_tdc_offset` block.
 #[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct TdcOffsetCfg {
-    /// The recorded pressure at θ is the true pressure at θ + offset [°CA].
+    /// The recorded pressure at θ is the true pressure at θ + offset \[°CA\].
     pub offset_deg: f64,
 }
 /// `pressure_pegging_offset` block.
 #[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct PeggingOffsetCfg {
-    /// Constant added to the true pressure [bar].
+    /// Constant added to the true pressure \[bar\].
     pub offset_bar: f64,
 }
 
@@ -313,13 +313,13 @@ pub fn load_pressure_model(path: &Path) -> Result<PressureModel, PressureError> 
 /// Operating conditions of a simulation: the model's, overridden by the test inputs.
 #[derive(Clone, Debug, Serialize)]
 pub struct Conditions {
-    /// Speed [rpm] (test inputs).
+    /// Speed \[rpm\] (test inputs).
     pub speed_rpm: f64,
-    /// Pressure at IVC = intake pressure [bar] (test inputs).
+    /// Pressure at IVC = intake pressure \[bar\] (test inputs).
     pub p_ivc_bar: f64,
-    /// Temperature at IVC [K] (the model's estimate).
+    /// Temperature at IVC \[K\] (the model's estimate).
     pub t_ivc_k: f64,
-    /// Wall temperature [K] (test inputs if measured, else the model's).
+    /// Wall temperature \[K\] (test inputs if measured, else the model's).
     pub t_wall_k: f64,
     /// Where the wall temperature comes from.
     pub t_wall_source: String,
@@ -341,7 +341,7 @@ impl PressureModel {
         }
     }
 
-    /// Analysis window [° ATDC]: IVC…EVO less [`WINDOW_MARGIN_DEG`] at each end.
+    /// Analysis window \[° ATDC\]: IVC…EVO less [`WINDOW_MARGIN_DEG`] at each end.
     pub fn window_deg(&self) -> (f64, f64) {
         (self.engine.ivc_deg_atdc + WINDOW_MARGIN_DEG, self.engine.evo_deg_atdc - WINDOW_MARGIN_DEG)
     }
@@ -369,7 +369,7 @@ impl PressureModel {
         }
     }
 
-    /// The pressure trace the sensor would record [bar] at `angles_deg`, with the mechanism
+    /// The pressure trace the sensor would record \[bar\] at `angles_deg`, with the mechanism
     /// values `v`: the engine mechanisms change the simulation; `pressure_tdc_offset` reads
     /// the true trace at θ + offset, `pressure_pegging_offset` adds a constant.
     pub fn recorded_trace(
