@@ -35,6 +35,7 @@ pub mod fit;
 pub mod measured;
 pub mod mechanisms;
 pub mod physics;
+pub mod pressure;
 pub mod scalar;
 pub mod sim;
 pub mod solver;
