@@ -39,7 +39,7 @@ impl Default for DiagnoseOptions {
     fn default() -> Self {
         DiagnoseOptions {
             rtol: 1e-8,
-            fit: FitOptions { max_iter: 40, fd_step: 1e-3, rel_tol: 1e-7 },
+            fit: FitOptions { max_iter: 40, fd_step: 1e-3, rel_tol: 1e-7, broyden: false },
             unexplained_ratio: 3.0,
         }
     }
