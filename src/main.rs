@@ -183,6 +183,21 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
     },
+    /// Convert the Yanmar L100V pressure file (tab-separated, crank angle + 60 cycles) into the
+    /// pressure-only format `cycle,crank_deg,p_cyl1_bar` with its sidecar.
+    ImportYanmar {
+        /// The Yanmar text file (e.g. $DIESELSIM_DATA/yanmar_l100v/YanmarL100vMotoringv2014.txt).
+        txt: PathBuf,
+        /// Output CSV.
+        #[arg(long)]
+        out: PathBuf,
+        /// First cycle to keep (1-based).
+        #[arg(long, default_value_t = 1)]
+        first_cycle: u32,
+        /// Number of cycles to keep.
+        #[arg(long, default_value_t = 60)]
+        cycles: usize,
+    },
     /// Figures of a run, PNG and SVG, into its folder: transient.*, compressor_map.* and
     /// pv.* (the last only if the run was made with --traces).
     Plot {
@@ -267,6 +282,15 @@ fn set_solver(o: &mut dieselsim::solver::SolverOptions, a: &SolverArgs) -> Resul
     o.rtol = a.rtol;
     o.atol = a.atol;
     Ok(())
+}
+
+/// Whether a measured-data CSV is in the pressure-only layout (first column `cycle`).
+fn is_pressure_only(path: &Path) -> Result<bool, String> {
+    use std::io::BufRead;
+    let f = std::fs::File::open(path).map_err(|e| format!("{}: cannot read: {e}", path.display()))?;
+    let mut first = String::new();
+    std::io::BufReader::new(f).read_line(&mut first).map_err(|e| format!("{}: cannot read: {e}", path.display()))?;
+    Ok(first.trim_start_matches('\u{feff}').split(',').next().map(str::trim) == Some("cycle"))
 }
 
 /// Solver options from the command line, checked.
@@ -451,6 +475,14 @@ fn run(cli: Cli) -> Result<ExitCode, String> {
             Ok(ExitCode::SUCCESS)
         }
         Command::Diagnose { model, measured, validate, solver, threads, out } => {
+            // Pressure-only data (`cycle,crank_deg,p_cyl1_bar`) go to the closed-cycle diagnosis.
+            if is_pressure_only(&measured)? {
+                let model =
+                    model.ok_or("--model: pressure-only data need a pressure model, e.g. models/yanmar_l100v.json")?;
+                let text = dieselsim::pressure::run_diagnose_cli(&model, &measured, validate.as_deref(), &out)?;
+                println!("{text}");
+                return Ok(ExitCode::SUCCESS);
+            }
             let input = dieselsim::diagnose::load_model(model.as_deref())?;
             let data = dieselsim::measured::MeasuredData::load(&measured).map_err(|e| e.to_string())?;
             let vdata = match &validate {
@@ -464,6 +496,10 @@ fn run(cli: Cli) -> Result<ExitCode, String> {
             dieselsim::diagnose::report::write(&out, &input, &data, &d)?;
             print!("{}", dieselsim::diagnose::report::markdown(&d.report));
             println!("wrote {}", out.display());
+            Ok(ExitCode::SUCCESS)
+        }
+        Command::ImportYanmar { txt, out, first_cycle, cycles } => {
+            println!("{}", dieselsim::pressure::import_cli(&txt, &out, first_cycle, cycles)?);
             Ok(ExitCode::SUCCESS)
         }
         Command::Plot { dir, model } => {

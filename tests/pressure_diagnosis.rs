@@ -14,8 +14,8 @@ use dieselsim::pressure::data::{PressureData, TestInputs};
 use dieselsim::pressure::diagnose::PressureReport;
 use dieselsim::pressure::model::{MechValues, PRESSURE_MECHANISMS, load_pressure_model};
 use dieselsim::pressure::{diagnose_pressure, import_yanmar_txt, load_pressure_csv};
-use rand_chacha::ChaCha8Rng as StdRng;
 use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng as StdRng;
 use rand_distr::{Distribution, Normal};
 use std::path::PathBuf;
 

@@ -366,8 +366,16 @@ pub fn search(
         (cands[i].neutral() + linear[i].1).clamp(lo, hi)
     };
     // Full fits of the most promising (those the linear model says can matter at all).
-    let fit_idx: Vec<usize> =
-        order.iter().copied().take(opts.top_k).filter(|&i| linear[i].0 > opts.bic_margin.min(1.0)).collect();
+    // A candidate is fitted when its predicted drop could make it a cause (more than the BIC
+    // penalty plus the margin) and is within a factor 20 of the best prediction: the quadratic
+    // screen ranks well but is not exact, the factor leaves room for its error.
+    let best_drop = order.first().map_or(0.0, |&i| linear[i].0);
+    let fit_idx: Vec<usize> = order
+        .iter()
+        .copied()
+        .take(opts.top_k)
+        .filter(|&i| linear[i].0 > ln_n + opts.bic_margin && linear[i].0 >= 0.05 * best_drop)
+        .collect();
     let fits: Vec<(usize, Result<Fitted, String>)> =
         fit_idx.par_iter().map(|&i| (i, fit_parts(ev, base, target, &[(&cands[i], start(i))]))).collect();
     let mut scores: Vec<CandidateScore> = cands
