@@ -71,7 +71,10 @@ where
     };
     let mut x = x0.to_vec();
     clamp(&mut x);
-    let mut r = residual(&x)?;
+    // The start residual and the first Jacobian's perturbed runs are independent: in parallel.
+    let (r_start, perturbed) =
+        rayon::join(|| residual(&x), || perturbed_residuals(&residual, &x, &width, bounds, opts.fd_step));
+    let mut r = r_start?;
     let chi2_of = |r: &[f64]| r.iter().map(|v| v * v).sum::<f64>();
     let mut chi2 = chi2_of(&r);
     let chi2_start = chi2;
@@ -79,7 +82,7 @@ where
     let mut lambda = 1e-3;
     let mut nu = 2.0;
     let mut iterations = 0;
-    let mut jac = jacobian(&residual, &x, &r, &width, bounds, opts.fd_step)?;
+    let mut jac = jacobian_from(&r, perturbed)?;
     evaluations += k;
     let mut jac_is_secant = false;
     while iterations < opts.max_iter {
@@ -159,7 +162,23 @@ fn jacobian<F>(
 where
     F: Fn(&[f64]) -> Result<Vec<f64>, String> + Sync,
 {
-    let cols: Vec<Result<Vec<f64>, String>> = (0..x.len())
+    let perturbed = perturbed_residuals(residual, x, width, bounds, fd_step);
+    jacobian_from(r0, perturbed)
+}
+
+/// Residuals at x + h_i e_i for every i (in parallel), each with its step h_i; the step points
+/// into the box.
+fn perturbed_residuals<F>(
+    residual: &F,
+    x: &[f64],
+    width: &[f64],
+    bounds: &[(f64, f64)],
+    fd_step: f64,
+) -> Vec<Result<(f64, Vec<f64>), String>>
+where
+    F: Fn(&[f64]) -> Result<Vec<f64>, String> + Sync,
+{
+    (0..x.len())
         .into_par_iter()
         .map(|i| {
             let mut h = fd_step * width[i];
@@ -168,17 +187,20 @@ where
             }
             let mut xp = x.to_vec();
             xp[i] += h;
-            let rp = residual(&xp)?;
-            if rp.len() != r0.len() {
-                return Err(format!("residual length changed from {} to {}", r0.len(), rp.len()));
-            }
-            Ok(rp.iter().zip(r0).map(|(a, b)| (a - b) / h).collect())
+            Ok((h, residual(&xp)?))
         })
-        .collect();
-    let mut jac = DMatrix::zeros(r0.len(), x.len());
-    for (i, col) in cols.into_iter().enumerate() {
-        let col = col?;
-        jac.set_column(i, &DVector::from_vec(col));
+        .collect()
+}
+
+/// Forward differences (r(x + h_i e_i) − r(x))/h_i as the columns of the Jacobian.
+fn jacobian_from(r0: &[f64], perturbed: Vec<Result<(f64, Vec<f64>), String>>) -> Result<DMatrix<f64>, String> {
+    let mut jac = DMatrix::zeros(r0.len(), perturbed.len());
+    for (i, p) in perturbed.into_iter().enumerate() {
+        let (h, rp) = p?;
+        if rp.len() != r0.len() {
+            return Err(format!("residual length changed from {} to {}", r0.len(), rp.len()));
+        }
+        jac.set_column(i, &DVector::from_iterator(r0.len(), rp.iter().zip(r0).map(|(a, b)| (a - b) / h)));
     }
     Ok(jac)
 }

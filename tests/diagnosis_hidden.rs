@@ -159,7 +159,9 @@ fn two_hidden_effects_are_both_named() {
     let p = draw(15, 0.3, 0.8);
     let r = diagnose_hidden("two", &[("turbo_inertia", vec![s]), ("pressure_pegging_offset", vec![p])]);
     let names: Vec<&str> = r.causes.iter().map(|c| c.mechanism.as_str()).collect();
-    println!("two effects: causes {names:?}");
+    println!(
+        "two effects: true turbo_inertia.inertia_scale = {s:.4}, pressure_pegging_offset.offset_bar = {p:.4}; causes {names:?}"
+    );
     for c in &r.causes {
         println!("  {} {:?}", c.label, c.parameters);
     }

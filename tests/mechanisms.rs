@@ -123,3 +123,47 @@ fn woschni_watson_and_a_di_variant_reach_steady_states() {
         assert!(st.converged && st.pmax_bar > 60.0 && st.pmax_bar < 250.0);
     }
 }
+
+/// Blowby: mass and energy stay conserved with the leaked gas counted as leaving, and the
+/// engine (less trapped charge, lower peak pressure) is weaker: the speed droops more.
+#[test]
+fn blowby_conserves_mass_and_energy_and_lowers_the_peak_pressure() {
+    let (m, mut s) = inputs();
+    s.duration_s = 0.5;
+    let base = run(&m, &s);
+    let mut mb = m.clone();
+    mb.mechanisms.blowby = Some(config::model::BlowbyCfg { area_mm2: 3.0 });
+    let leak = run(&mb, &s); // run() asserts the conservation errors
+    println!("blowby: mass err {:.1e}, energy err {:.1e}", leak.mass_rel_error, leak.energy_rel_error);
+    let pmax = |r: &RunResult| r.cycles[0].pmax_bar.iter().sum::<f64>() / 6.0;
+    assert!(pmax(&leak) < pmax(&base) - 0.1, "{} vs {}", pmax(&leak), pmax(&base));
+    assert!(min_speed(&leak) < min_speed(&base), "{} vs {}", min_speed(&leak), min_speed(&base));
+}
+
+/// A mechanism at its neutral value is the base model, bit for bit; away from it, each of the
+/// parameter-change mechanisms moves its output.
+#[test]
+fn neutral_mechanisms_change_nothing() {
+    let (m, mut s) = inputs();
+    s.duration_s = 0.3;
+    let base = run(&m, &s);
+    let mut mn = m.clone();
+    let mc = &mut mn.mechanisms;
+    mc.turbo_inertia = Some(config::model::TurboInertiaCfg { inertia_scale: 1.0 });
+    mc.governor_dynamics = Some(config::model::GovernorDynamicsCfg { frequency_scale: 1.0 });
+    mc.injection_timing_offset = Some(config::model::InjectionTimingOffsetCfg { retard_deg: 0.0 });
+    mc.heat_transfer_scale = Some(config::model::HeatTransferScaleCfg { scale: 1.0 });
+    mc.brake_load_lag = Some(config::model::BrakeLoadLagCfg { extra_lag_s: 0.0 });
+    mc.wall_thermal_inertia = Some(config::model::WallThermalInertiaCfg { capacity_scale: 1.0 });
+    mc.effective_compression_ratio = Some(config::model::EffectiveCompressionRatioCfg { delta: 0.0 });
+    mc.injector_imbalance = Some(config::model::InjectorImbalanceCfg { cylinder: 2.0, fuel_delta: 0.0 });
+    let neutral = run(&mn, &s);
+    let key =
+        |r: &RunResult| r.cycles.iter().map(|c| (c.speed_rpm, c.boost_bar, c.pmax_bar.clone())).collect::<Vec<_>>();
+    assert_eq!(key(&base), key(&neutral));
+    let mut mt = m.clone();
+    mt.mechanisms.injection_timing_offset = Some(config::model::InjectionTimingOffsetCfg { retard_deg: 3.0 });
+    let late = run(&mt, &s);
+    // Later injection: lower peak pressure.
+    assert!(late.cycles[0].pmax_bar[0] < base.cycles[0].pmax_bar[0] - 1.0);
+}

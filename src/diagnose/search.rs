@@ -184,7 +184,8 @@ pub struct CandidateScore {
     pub screening_delta_chi2: f64,
     /// χ² of the fitted model (NaN if only screened).
     pub chi2: f64,
-    /// BIC of the fitted model minus the base model's (negative: better).
+    /// BIC of the fitted model minus the base model's (negative: better), on the screening
+    /// window (the whole record when it is shorter).
     pub delta_bic: f64,
     /// AIC minus the base model's.
     pub delta_aic: f64,
@@ -202,11 +203,14 @@ pub struct SearchOptions {
     /// A cause is accepted when it lowers the BIC by more than this (Kass & Raftery 1995:
     /// ΔBIC > 10 is "very strong" evidence).
     pub bic_margin: f64,
+    /// Screening runs simulate only the first this many seconds of a longer test (the ranking
+    /// needs the transient's response, not its whole tail); fits use the whole record.
+    pub screen_window_s: f64,
 }
 
 impl Default for SearchOptions {
     fn default() -> Self {
-        Self { top_k: 3, max_causes: 3, bic_margin: 10.0 }
+        Self { top_k: 3, max_causes: 3, bic_margin: 10.0, screen_window_s: 1.5 }
     }
 }
 
@@ -329,6 +333,7 @@ fn fit_parts(
     base: &ModelConfig,
     target: &Target,
     parts: &[(&Candidate, f64)],
+    max_iter: usize,
 ) -> Result<Fitted, String> {
     let bounds: Vec<(f64, f64)> = parts.iter().map(|(c, _)| c.bounds()).collect();
     let x0: Vec<f64> = parts.iter().map(|(_, x)| *x).collect();
@@ -336,7 +341,7 @@ fn fit_parts(
         let p: Vec<(&Candidate, f64)> = parts.iter().zip(x).map(|((c, _), v)| (*c, *v)).collect();
         ev.residual(&model_with(base, &p)?, target)
     };
-    let opts = FitOptions { max_iter: 8, fd_step: 0.01, rel_tol: 1e-3, broyden: true };
+    let opts = FitOptions { max_iter, fd_step: 0.01, rel_tol: 1e-3, broyden: true };
     let f = fit_bounded(res, &x0, &bounds, &opts)?;
     let p: Vec<(&Candidate, f64)> = parts.iter().zip(&f.x).map(|((c, _), v)| (*c, *v)).collect();
     let r = ev.residual(&model_with(base, &p)?, target)?;
@@ -351,12 +356,37 @@ pub fn search(
     cands: &[Candidate],
     opts: &SearchOptions,
 ) -> Result<SearchResult, String> {
-    let r0 = ev.residual(base, target)?;
+    // Screening target: the first `screen_window_s` of a longer test, simulated that long.
+    let t = &target.data.t_s;
+    let short_idx: Vec<usize> = target.idx.iter().copied().filter(|&i| t[i] - t[0] <= opts.screen_window_s).collect();
+    let short_data = (short_idx.len() < target.idx.len()).then(|| {
+        let mut d = target.data.clone();
+        d.sidecar.scenario.duration_s = d.sidecar.scenario.duration_s.min(opts.screen_window_s + 0.05);
+        d
+    });
+    let short_target = short_data.as_ref().map(|d| Target { data: d, sigma: target.sigma.clone(), idx: short_idx });
+    let st = short_target.as_ref().unwrap_or(target);
+    // The whole-record base run goes beside the screening (it is needed only after it).
+    // Screening: a local quadratic model per candidate, in parallel, in candidate order.
+    let (r0, screened) = rayon::join(
+        || ev.residual(base, target),
+        || -> Result<(Vec<f64>, Vec<Option<Screen>>), String> {
+            let r0s = ev.residual(base, st)?;
+            let screens = cands.par_iter().map(|c| screen(ev, base, st, c, &r0s)).collect();
+            Ok((r0s, screens))
+        },
+    );
+    let r0 = r0?;
+    let (r0s, screens) = screened?;
     let n = r0.len();
     let chi2_base = dot(&r0, &r0);
     let ln_n = (n.max(1) as f64).ln();
-    // Screening: a local quadratic model per candidate, in parallel, in candidate order.
-    let screens: Vec<Option<Screen>> = cands.par_iter().map(|c| screen(ev, base, target, c, &r0)).collect();
+    let ln_ns = (r0s.len().max(1) as f64).ln();
+    // Later causes are screened on the screening window: the current residual restricted to it.
+    let restrict = |r: &[f64]| -> Vec<f64> {
+        let (nf, ns) = (target.idx.len(), st.idx.len());
+        (0..target.data.channels.len()).flat_map(|c| r[c * nf..c * nf + ns].to_vec()).collect()
+    };
     let linear: Vec<(f64, f64)> = screens.iter().map(|s| s.as_ref().map_or((0.0, 0.0), |s| (s.drop, s.best))).collect();
     let cols: Vec<Option<(f64, Vec<f64>)>> = screens.into_iter().map(|s| s.map(|s| (s.best, s.j))).collect();
     let mut order: Vec<usize> = (0..cands.len()).collect();
@@ -374,10 +404,13 @@ pub fn search(
         .iter()
         .copied()
         .take(opts.top_k)
-        .filter(|&i| linear[i].0 > ln_n + opts.bic_margin && linear[i].0 >= 0.05 * best_drop)
+        .filter(|&i| linear[i].0 > ln_ns + opts.bic_margin && linear[i].0 >= 0.05 * best_drop)
         .collect();
+    // The candidates are fitted and ranked on the screening window; the best is then refitted
+    // on the whole record (from its window optimum, so in few runs).
     let fits: Vec<(usize, Result<Fitted, String>)> =
-        fit_idx.par_iter().map(|&i| (i, fit_parts(ev, base, target, &[(&cands[i], start(i))]))).collect();
+        fit_idx.par_iter().map(|&i| (i, fit_parts(ev, base, st, &[(&cands[i], start(i))], 8))).collect();
+    let (ns, chi2_base_s) = (r0s.len(), dot(&r0s, &r0s));
     let mut scores: Vec<CandidateScore> = cands
         .iter()
         .enumerate()
@@ -403,12 +436,17 @@ pub fn search(
             s.parameters = cands[i].named(x[0]);
             s.std_err = se[0];
             s.chi2 = chi2;
-            s.delta_bic = bic(chi2, 1, n) - bic(chi2_base, 0, n);
-            s.delta_aic = chi2 + 2.0 - chi2_base;
+            s.delta_bic = bic(chi2, 1, ns) - bic(chi2_base_s, 0, ns);
+            s.delta_aic = chi2 + 2.0 - chi2_base_s;
             if best.as_ref().is_none_or(|b| chi2 < b.2) {
                 best = Some((i, x[0], chi2, se[0], r));
             }
         }
+    }
+    if short_target.is_some()
+        && let Some((i, x, ..)) = best
+    {
+        best = fit_parts(ev, base, target, &[(&cands[i], x)], 2).ok().map(|(x, chi2, se, r)| (i, x[0], chi2, se[0], r));
     }
     // Ranks: fitted by ΔBIC, then the screened by predicted drop.
     let mut rank_order: Vec<usize> = (0..cands.len()).collect();
@@ -443,6 +481,7 @@ pub fn search(
     while !chosen.is_empty() && causes.len() < opts.max_causes {
         let basis: Vec<Vec<f64>> =
             orthonormal(chosen.iter().filter_map(|(i, _)| cols[*i].as_ref().map(|c| c.1.clone())));
+        let r_cur_s = restrict(&r_cur);
         let mut pred: Vec<(f64, usize)> = Vec::new();
         for (j, col) in cols.iter().enumerate() {
             let Some((_, cj)) = col else { continue };
@@ -458,19 +497,19 @@ pub fn search(
             }
             let vv = dot(&v, &v);
             if vv > 1e-12 * dot(cj, cj) {
-                let vr = dot(&v, &r_cur);
+                let vr = dot(&v, &r_cur_s);
                 pred.push((vr * vr / vv, j));
             }
         }
         pred.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
         let tries: Vec<usize> =
-            pred.iter().take(2).filter(|(d, _)| *d > ln_n + opts.bic_margin).map(|(_, j)| *j).collect();
+            pred.iter().take(2).filter(|(d, _)| *d > ln_ns + opts.bic_margin).map(|(_, j)| *j).collect();
         let results: Vec<(usize, Result<Fitted, String>)> = tries
             .par_iter()
             .map(|&j| {
                 let mut parts: Vec<(&Candidate, f64)> = chosen.iter().map(|(i, x)| (&cands[*i], *x)).collect();
                 parts.push((&cands[j], start(j)));
-                (j, fit_parts(ev, base, target, &parts))
+                (j, fit_parts(ev, base, target, &parts, 8))
             })
             .collect();
         let mut next: Option<(usize, Fitted)> = None;
