@@ -267,6 +267,7 @@ fn figure(r: &PressureReport, path: &Path) -> Result<(), String> {
         return Err("no data".into());
     }
     let err = |e: &dyn std::fmt::Display| e.to_string();
+    crate::figures::register_fonts();
     let root = SVGBackend::new(path, (900, 760)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| err(&e))?;
     let (top, bottom) = root.split_vertically(460);
