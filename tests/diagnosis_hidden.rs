@@ -141,6 +141,20 @@ fn hidden_sensor_lag() {
 }
 
 #[test]
+fn hidden_transient_compressor() {
+    let s = draw(16, 0.8, 1.6);
+    let r = diagnose_hidden("tcomp", &[("transient_compressor", vec![s])]);
+    check(&r, "transient_compressor", "c", s, "boost_bar");
+}
+
+#[test]
+fn hidden_transient_friction() {
+    let s = draw(17, 0.3, 0.8);
+    let r = diagnose_hidden("tfric", &[("transient_friction", vec![s])]);
+    check(&r, "transient_friction", "c", s, "speed_rpm");
+}
+
+#[test]
 fn nothing_hidden_names_no_cause() {
     let r = diagnose_hidden("null", &[]);
     println!(
