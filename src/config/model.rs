@@ -66,55 +66,55 @@ pub struct ModelConfig {
 pub struct MechanismsCfg {
     /// Transient friction correction T_fr,tr = T_fr (1 + c |ᾱ|/α_max), ᾱ the crankshaft
     /// acceleration filtered over about a cycle (1998 paper, eq. 2).
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub transient_friction: Option<TransientFrictionCfg>,
     /// Friction follows the oil's viscosity (Vogel, by SAE grade and temperature); without it
     /// the friction constants see the reference oil (SAE 30 at 90 °C) whatever the scenario.
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub oil_viscosity_friction: Option<OilViscosityFrictionCfg>,
     /// Transient compressor correction PR_tr = PR_st (1 − c ā_tc/a_max) (1998 paper, eq. 4).
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub transient_compressor: Option<TransientCompressorCfg>,
     /// Aftercooler thermal inertia: the outlet temperature lags its steady value with a time
     /// constant (1998 paper, eq. 3).
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub aftercooler_inertia: Option<AftercoolerInertiaCfg>,
     /// Extra first-order lag of the hydraulic brake's filling.
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub brake_load_lag: Option<BrakeLoadLagCfg>,
     /// One cylinder's injector delivers more or less fuel.
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub injector_imbalance: Option<InjectorImbalanceCfg>,
     /// Heat capacity of the wall nodes scaled.
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub wall_thermal_inertia: Option<WallThermalInertiaCfg>,
     /// Start of injection shifted at every speed.
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub injection_timing_offset: Option<InjectionTimingOffsetCfg>,
     /// Turbocharger rotor inertia scaled.
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub turbo_inertia: Option<TurboInertiaCfg>,
     /// Governor natural frequency scaled.
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub governor_dynamics: Option<GovernorDynamicsCfg>,
     /// Gas-to-wall heat-transfer coefficient scaled (on top of `heat_transfer.multiplier`).
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub heat_transfer_scale: Option<HeatTransferScaleCfg>,
     /// Leak past the rings to the crankcase.
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub blowby: Option<BlowbyCfg>,
     /// Compression ratio changed (clearance volume).
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub effective_compression_ratio: Option<EffectiveCompressionRatioCfg>,
     /// Measurement fault: pressure trace phase error. The engine ignores it; `synth` and
     /// `diagnose` apply it to the recorded cylinder pressures.
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub pressure_tdc_offset: Option<PressureTdcOffsetCfg>,
     /// Measurement fault: pressure pegging error (applied to the recorded pressures).
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub pressure_pegging_offset: Option<PressurePeggingOffsetCfg>,
     /// Measurement fault: first-order lag of the boost sensor (applied to the recorded boost).
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub sensor_lag: Option<SensorLagCfg>,
 }
 
