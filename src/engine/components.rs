@@ -244,20 +244,21 @@ impl Engine {
         self.annand.heat_flow(h, area, t_gas, t_wall, radiating) * 1.0
     }
 
-    /// Oil viscosity the friction sees [Pa s]: the scenario's oil with the
-    /// `oil_viscosity_friction` mechanism, else the reference oil of the friction constants.
-    pub fn friction_viscosity(&self, env: &Environment) -> f64 {
+    /// Oil viscosity the friction sees [Pa s]: with the `oil_viscosity_friction` mechanism
+    /// μ_ref (μ/μ_ref)^s of the scenario's oil μ, else the reference oil μ_ref of the friction
+    /// constants. Constant for a run: evaluated once at set-up into `Environment::mu_friction`.
+    pub fn friction_viscosity_for(&self, mu_oil: f64, mu_oil_ref: f64) -> f64 {
         match self.mech.oil_viscosity_exponent {
-            Some(1.0) => env.mu_oil,
-            Some(s) => env.mu_oil_ref * (env.mu_oil / env.mu_oil_ref).powf(s),
-            None => env.mu_oil_ref,
+            Some(1.0) => mu_oil,
+            Some(s) => mu_oil_ref * (mu_oil / mu_oil_ref).powf(s),
+            None => mu_oil_ref,
         }
     }
 
     /// Friction torque of one cylinder [N m] at its crank angle φ from firing TDC.
     pub fn cylinder_friction<S: Scalar>(&self, phi: S, omega: S, p_cyl: S, dxdth: S, env: &Environment) -> S {
         match &self.friction {
-            Friction::RezekaHenein(rh) => rh.cylinder_torque(phi, omega, p_cyl, dxdth, self.friction_viscosity(env)),
+            Friction::RezekaHenein(rh) => rh.cylinder_torque(phi, omega, p_cyl, dxdth, env.mu_friction),
             Friction::MeanFmep { .. } => S::zero(),
         }
     }
@@ -265,7 +266,7 @@ impl Engine {
     /// Engine-level friction torque [N m] (auxiliaries and bearings, or the whole mean fmep).
     pub fn engine_friction<S: Scalar>(&self, omega: S, env: &Environment) -> S {
         match &self.friction {
-            Friction::RezekaHenein(rh) => rh.engine_torque(omega, self.friction_viscosity(env)),
+            Friction::RezekaHenein(rh) => rh.engine_torque(omega, env.mu_friction),
             Friction::MeanFmep { fmep_ref, slope, omega_ref } => {
                 let fmep = (omega - *omega_ref) * *slope + *fmep_ref;
                 fmep * (self.swept_volume_total() / (4.0 * PI)) * smooth_sign(omega, 0.5)

@@ -32,6 +32,9 @@ pub struct Environment {
     pub mu_oil: f64,
     /// Reference viscosity of the friction constants [Pa s].
     pub mu_oil_ref: f64,
+    /// Viscosity the friction sees [Pa s], fixed for the run
+    /// ([`build::Engine::friction_viscosity_for`]).
+    pub mu_friction: f64,
 }
 
 /// A piecewise-linear schedule of (time [s], value); constant beyond its ends.

@@ -85,13 +85,15 @@ impl Simulation {
             }],
         })?;
         let t_oil = celsius_to_k(scenario.oil.temperature_c);
+        let (mu_oil, mu_oil_ref) = (viscosity_pa_s(grade, t_oil), viscosity_pa_s(OilGrade::Sae30, celsius_to_k(90.0)));
         let env = Environment {
             p_amb: bar(scenario.ambient.p_bar),
             t_amb: scenario.ambient.temperature_k,
             t_coolant: scenario.coolant_temperature_k,
             t_oil,
-            mu_oil: viscosity_pa_s(grade, t_oil),
-            mu_oil_ref: viscosity_pa_s(OilGrade::Sae30, celsius_to_k(90.0)),
+            mu_oil,
+            mu_oil_ref,
+            mu_friction: engine.friction_viscosity_for(mu_oil, mu_oil_ref),
         };
         engine.load = Schedule { points: scenario.load_schedule.iter().map(|p| (p.t_s, p.load_pct)).collect() };
         engine.lever =
