@@ -387,24 +387,25 @@ pub fn search(
         let (nf, ns) = (target.idx.len(), st.idx.len());
         (0..target.data.channels.len()).flat_map(|c| r[c * nf..c * nf + ns].to_vec()).collect()
     };
-    let linear: Vec<(f64, f64)> = screens.iter().map(|s| s.as_ref().map_or((0.0, 0.0), |s| (s.drop, s.best))).collect();
+    let screened: Vec<(f64, f64)> =
+        screens.iter().map(|s| s.as_ref().map_or((0.0, 0.0), |s| (s.drop, s.best))).collect();
     let cols: Vec<Option<(f64, Vec<f64>)>> = screens.into_iter().map(|s| s.map(|s| (s.best, s.j))).collect();
     let mut order: Vec<usize> = (0..cands.len()).collect();
-    order.sort_by(|&a, &b| linear[b].0.total_cmp(&linear[a].0).then(a.cmp(&b)));
+    order.sort_by(|&a, &b| screened[b].0.total_cmp(&screened[a].0).then(a.cmp(&b)));
     let start = |i: usize| {
         let (lo, hi) = cands[i].bounds();
-        (cands[i].neutral() + linear[i].1).clamp(lo, hi)
+        (cands[i].neutral() + screened[i].1).clamp(lo, hi)
     };
     // Full fits of the most promising (those the linear model says can matter at all).
     // A candidate is fitted when its predicted drop could make it a cause (more than the BIC
     // penalty plus the margin) and is within a factor 20 of the best prediction: the quadratic
     // screen ranks well but is not exact, the factor leaves room for its error.
-    let best_drop = order.first().map_or(0.0, |&i| linear[i].0);
+    let best_drop = order.first().map_or(0.0, |&i| screened[i].0);
     let fit_idx: Vec<usize> = order
         .iter()
         .copied()
         .take(opts.top_k)
-        .filter(|&i| linear[i].0 > ln_ns + opts.bic_margin && linear[i].0 >= 0.05 * best_drop)
+        .filter(|&i| screened[i].0 > ln_ns + opts.bic_margin && screened[i].0 >= 0.05 * best_drop)
         .collect();
     // The candidates are fitted and ranked on the screening window; the best is then refitted
     // on the whole record (from its window optimum, so in few runs).
@@ -421,7 +422,7 @@ pub fn search(
             stage: "screened".into(),
             parameters: c.named(start(i)),
             std_err: f64::NAN,
-            screening_delta_chi2: linear[i].0,
+            screening_delta_chi2: screened[i].0,
             chi2: f64::NAN,
             delta_bic: f64::NAN,
             delta_aic: f64::NAN,
@@ -451,7 +452,7 @@ pub fn search(
     // Ranks: fitted by ΔBIC, then the screened by predicted drop.
     let mut rank_order: Vec<usize> = (0..cands.len()).collect();
     rank_order.sort_by(|&a, &b| {
-        let key = |i: usize| if scores[i].stage == "fitted" { (0, scores[i].delta_bic) } else { (1, -linear[i].0) };
+        let key = |i: usize| if scores[i].stage == "fitted" { (0, scores[i].delta_bic) } else { (1, -screened[i].0) };
         let (ka, kb) = (key(a), key(b));
         ka.0.cmp(&kb.0).then(ka.1.total_cmp(&kb.1)).then(a.cmp(&b))
     });
