@@ -67,6 +67,32 @@ pub fn load_model(path: &Path) -> Result<ModelConfig, ConfigError> {
     model_from_str(&read_text(path)?, &path.display().to_string())
 }
 
+/// Write `model` as `dir/file_name` with its turbocharger maps (read from `model_dir`, or
+/// the embedded ones) copied to `dir/maps/`, so the written model loads from `dir`.
+pub fn write_model_with_maps(
+    dir: &Path,
+    model_dir: Option<&Path>,
+    model: &ModelConfig,
+    file_name: &str,
+) -> Result<(), String> {
+    let io = |p: &Path, e: std::io::Error| format!("cannot write {}: {e}", p.display());
+    let mut m = model.clone();
+    std::fs::create_dir_all(dir.join("maps")).map_err(|e| io(&dir.join("maps"), e))?;
+    for (rel, key) in [
+        (&mut m.turbocharger.compressor_map, "turbocharger.compressor_map"),
+        (&mut m.turbocharger.turbine_map, "turbocharger.turbine_map"),
+    ] {
+        let text = crate::engine::build::map_text(model_dir, rel, key).map_err(|e| e.to_string())?;
+        let name = Path::new(rel.as_str()).file_name().map(|f| f.to_string_lossy().to_string()).unwrap_or_default();
+        let out = dir.join("maps").join(&name);
+        std::fs::write(&out, text).map_err(|e| io(&out, e))?;
+        *rel = format!("maps/{name}");
+    }
+    let text = serde_json::to_string_pretty(&m).map_err(|e| e.to_string())?;
+    let p = dir.join(file_name);
+    std::fs::write(&p, text).map_err(|e| io(&p, e))
+}
+
 /// Load and validate a scenario file.
 pub fn load_scenario(path: &Path) -> Result<ScenarioConfig, ConfigError> {
     scenario_from_str(&read_text(path)?, &path.display().to_string())

@@ -239,10 +239,6 @@ pub struct OilViscosityFrictionCfg {
     pub viscosity_exponent: f64,
 }
 
-fn one() -> f64 {
-    1.0
-}
-
 /// Transient compressor constants.
 #[derive(Deserialize, Serialize, Clone, Debug)]
 #[serde(deny_unknown_fields)]
@@ -462,6 +458,15 @@ pub struct HeatTransferCfg {
     pub annand_c_radiation: f64,
     /// Multiplier on the coefficient (calibration, and the `heat_transfer_scale` mechanism).
     pub multiplier: f64,
+    /// Further multiplier on the prechamber coefficient only (IDI; 1 when absent). The
+    /// prechamber velocity scale max(S̄p, |u_throat|) is common practice, not a measured law
+    /// (physics.md §6.1 [F]), so its level is calibrated separately from the main chamber's.
+    #[serde(default = "one")]
+    pub prechamber_multiplier: f64,
+}
+
+fn one() -> f64 {
+    1.0
 }
 
 /// Wall thermal nodes (per cylinder, per surface: gas side and coolant side).

@@ -254,6 +254,7 @@ pub fn validate_model(m: &ModelConfig) -> Vec<Issue> {
         "a radiation constant in W/m²/K⁴",
     );
     c.range_incl("heat_transfer.multiplier", ht.multiplier, 0.0, 100.0, "a multiplier");
+    c.range_incl("heat_transfer.prechamber_multiplier", ht.prechamber_multiplier, 0.0, 100.0, "a multiplier");
     check_wall(&mut c, "walls.head", &m.walls.head);
     check_wall(&mut c, "walls.piston", &m.walls.piston);
     check_wall(&mut c, "walls.liner", &m.walls.liner);

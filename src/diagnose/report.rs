@@ -24,21 +24,8 @@ pub fn write(dir: &Path, base: &ModelInput, measured: &MeasuredData, d: &Diagnos
 /// The extended model with its turbocharger maps copied to `dir/maps/`.
 fn write_extended_model(dir: &Path, base: &ModelInput, m: &crate::config::ModelConfig) -> Result<(), String> {
     let mut m = m.clone();
-    std::fs::create_dir_all(dir.join("maps")).map_err(|e| io(&dir.join("maps"), e))?;
-    for (rel, key) in [
-        (&mut m.turbocharger.compressor_map, "turbocharger.compressor_map"),
-        (&mut m.turbocharger.turbine_map, "turbocharger.turbine_map"),
-    ] {
-        let text = crate::engine::build::map_text(base.dir.as_deref(), rel, key).map_err(|e| e.to_string())?;
-        let name = Path::new(rel.as_str()).file_name().map(|f| f.to_string_lossy().to_string()).unwrap_or_default();
-        let out = dir.join("maps").join(&name);
-        std::fs::write(&out, text).map_err(|e| io(&out, e))?;
-        *rel = format!("maps/{name}");
-    }
     m.description = format!("{} | extended by dieselsim diagnose", m.description);
-    let text = serde_json::to_string_pretty(&m).map_err(|e| e.to_string())?;
-    let p = dir.join("extended_model.json");
-    std::fs::write(&p, text).map_err(|e| io(&p, e))
+    crate::config::write_model_with_maps(dir, base.dir.as_deref(), &m, "extended_model.json")
 }
 
 /// `report.md`.

@@ -231,6 +231,8 @@ pub struct Engine {
     pub mech: Mechanisms,
     /// Heat-transfer multiplier.
     pub ht_multiplier: f64,
+    /// Further multiplier on the prechamber heat-transfer coefficient [-].
+    pub ht_pc_multiplier: f64,
     /// Walls: head, piston, liner, prechamber.
     pub walls: [Wall; 4],
     /// Volumes [m³].
@@ -541,6 +543,7 @@ impl Engine {
             annand,
             mech,
             ht_multiplier: m.heat_transfer.multiplier,
+            ht_pc_multiplier: m.heat_transfer.prechamber_multiplier,
             walls,
             v_im: m.intake_manifold.volume_l * 1e-3,
             v_cac: acc.volume_l * 1e-3,

@@ -202,13 +202,14 @@ impl Engine {
         comb: &CombustionRates<S>,
     ) -> CylinderHeat<S> {
         let k = self.ht_multiplier;
+        let k_pc = k * self.ht_pc_multiplier;
         let phi = |g: &Gas<S>| g.x / self.gas.x_stoich();
         match &self.heat_model {
             HeatModel::Annand => {
                 let a = &self.annand;
                 let h_main = a.h(mc.p, mc.t, mc.r, mc.cp, phi(mc), mean_piston_speed, self.geom.bore) * k;
                 let h_pre = pc.map_or(S::zero(), |g| {
-                    a.h_prechamber(g.p, g.t, g.r, g.cp, phi(g), mean_piston_speed, u_throat, self.pc_diameter) * k
+                    a.h_prechamber(g.p, g.t, g.r, g.cp, phi(g), mean_piston_speed, u_throat, self.pc_diameter) * k_pc
                 });
                 CylinderHeat { h_main, h_pre, radiation: comb.radiation_gate }
             }
@@ -232,7 +233,7 @@ impl Engine {
                 let p_mot = w.motored_pressure(p_r, v_r, v_mc);
                 let h_main = w.h(phase, self.geom.bore, mc.p, mc.t, mean_piston_speed, p_mot, &r) * k;
                 let h_pre = pc.map_or(S::zero(), |g| {
-                    w.h_prechamber(phase, self.pc_diameter, g.p, g.t, mean_piston_speed, p_mot, u_throat, &r) * k
+                    w.h_prechamber(phase, self.pc_diameter, g.p, g.t, mean_piston_speed, p_mot, u_throat, &r) * k_pc
                 });
                 CylinderHeat { h_main, h_pre, radiation: S::zero() }
             }
