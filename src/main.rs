@@ -128,6 +128,30 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
     },
+    /// Calibrate the model's unconfirmed constants to the 1998 paper's steady targets
+    /// (torque, power, bsfc, boost, turbocharger speed, part-load fuel flow, low-load peak
+    /// pressure) by bounded Levenberg–Marquardt; writes calibration.json, calibration.md and
+    /// calibrated_model.json (with its maps) into the output folder.
+    Calibrate {
+        /// Engine model file to start from (default: models/mwm_tbrhs518s.json).
+        #[arg(long, default_value = "models/mwm_tbrhs518s.json")]
+        model: PathBuf,
+        /// Threads for the steady runs and finite-difference columns.
+        #[arg(long, default_value_t = 2)]
+        threads: usize,
+        /// Largest number of Levenberg–Marquardt iterations.
+        #[arg(long, default_value_t = 15)]
+        max_iter: usize,
+        /// Folder with the paper's scenario files (the dynamics stage runs load_10_50_1180rpm.json).
+        #[arg(long, default_value = "scenarios")]
+        scenarios: PathBuf,
+        /// Only the steady stage: skip the brake and governor fit to the 10→50 % transient.
+        #[arg(long)]
+        steady_only: bool,
+        /// Output folder.
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// List the mechanism catalogue: every effect `diagnose` can name, with its parameters,
     /// units and bounds.
     Mechanisms,
@@ -420,6 +444,31 @@ fn run(cli: Cli) -> Result<ExitCode, String> {
                 .map_err(|e| e.to_string())?;
             let md = dieselsim::sim::validate::validate(&m, &s, dir.as_deref(), &scenarios, threads, &out)
                 .map_err(|e| e.to_string())?;
+            println!("{md}");
+            Ok(ExitCode::SUCCESS)
+        }
+        Command::Calibrate { model, threads, max_iter, scenarios, steady_only, out } => {
+            use dieselsim::sim::calibrate;
+            let (m, s, dir) = load_inputs(&Some(model), &None).map_err(|e| e.to_string())?;
+            let pool =
+                rayon::ThreadPoolBuilder::new().num_threads(threads.max(1)).build().map_err(|e| e.to_string())?;
+            let mut c = pool.install(|| calibrate::calibrate(&m, &s, dir.as_deref(), max_iter))?;
+            if !steady_only {
+                let s50 =
+                    config::load_scenario(&scenarios.join("load_10_50_1180rpm.json")).map_err(|e| e.to_string())?;
+                let (m2, runs) = pool.install(|| calibrate::calibrate_dynamics(&c.model, &s50, dir.as_deref()))?;
+                c.model = m2;
+                c.dynamics = runs;
+            }
+            let md = calibrate::markdown(&c);
+            std::fs::create_dir_all(&out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
+            let json = serde_json::to_string_pretty(&c).map_err(|e| e.to_string())?;
+            for (name, text) in [("calibration.json", json), ("calibration.md", md.clone())] {
+                std::fs::write(out.join(name), text).map_err(|e| format!("cannot write {name}: {e}"))?;
+            }
+            let mut cm = c.model.clone();
+            cm.description = format!("{} | calibrated by dieselsim calibrate", cm.description);
+            dieselsim::config::write_model_with_maps(&out, dir.as_deref(), &cm, "calibrated_model.json")?;
             println!("{md}");
             Ok(ExitCode::SUCCESS)
         }

@@ -1,6 +1,7 @@
 //! A simulation run: steady-state search at the scenario's initial point, then the
 //! transient, with per-cycle records, optional 1 °CA traces and conservation checks.
 
+pub mod calibrate;
 pub mod output;
 pub mod plot;
 pub mod recorder;

@@ -1,6 +1,8 @@
 //! `dieselsim validate`: the 1998 paper's steady targets and transients, run on the model
 //! and tabulated against the paper's values (quantity, paper value, model value, error,
-//! tolerance, calibrated or predicted). The tolerances are those of the validation issue.
+//! tolerance, calibrated or predicted). The tolerances are those of the validation issue;
+//! `calibrated` rows are targets of `dieselsim calibrate` (src/sim/calibrate.rs), the rest
+//! are predictions of the calibrated model.
 
 use super::Simulation;
 use super::runner::RunResult;
@@ -38,18 +40,20 @@ fn cycles_to(r: &RunResult, pred: impl Fn(&super::CycleRecord) -> bool) -> f64 {
     r.cycles.iter().position(pred).map(|i| i as f64).unwrap_or(f64::NAN)
 }
 
-fn droop_rpm(r: &RunResult) -> f64 {
+/// Final speed droop of a transient: steady start speed − last cycle's speed [rpm].
+pub fn droop_rpm(r: &RunResult) -> f64 {
     let s0 = r.steady.as_ref().map(|s| s.speed_rpm).unwrap_or(f64::NAN);
     s0 - r.cycles.last().map(|c| c.speed_rpm).unwrap_or(f64::NAN)
 }
 
-fn max_droop_rpm(r: &RunResult) -> f64 {
+/// Largest speed droop of a transient: steady start speed − lowest cycle speed [rpm].
+pub fn max_droop_rpm(r: &RunResult) -> f64 {
     let s0 = r.steady.as_ref().map(|s| s.speed_rpm).unwrap_or(f64::NAN);
     s0 - r.cycles.iter().map(|c| c.speed_rpm).fold(f64::INFINITY, f64::min)
 }
 
 /// Cycle at which the boost has risen by 10 % of its total change.
-fn boost_delay_cycles(r: &RunResult) -> f64 {
+pub fn boost_delay_cycles(r: &RunResult) -> f64 {
     let (Some(first), Some(last)) = (r.cycles.first(), r.cycles.last()) else { return f64::NAN };
     let target = first.boost_bar + 0.1 * (last.boost_bar - first.boost_bar);
     cycles_to(r, |c| c.boost_bar >= target)
@@ -111,7 +115,7 @@ pub fn validate(
             0.05 * 1520.0,
             "calibrated",
         ));
-        rows.push(row("full-load bsfc at 1250 rpm [g/kWh] (band 200–230)", 215.0, r.bsfc_g_kwh, 15.0, "predicted"));
+        rows.push(row("full-load bsfc at 1250 rpm [g/kWh] (band 200–230)", 215.0, r.bsfc_g_kwh, 15.0, "calibrated"));
         rows.push(row("full-load boost at 1250 rpm [bar abs] (1.6–1.7)", 1.65, r.boost_bar, 0.05, "calibrated"));
         rows.push(row(
             "full-load turbocharger speed at 1250 rpm [krpm] (40–45)",
@@ -122,11 +126,11 @@ pub fn validate(
         ));
     }
     if let Some(r) = get("steady 1500 100").and_then(|r| r.steady.as_ref()) {
-        rows.push(row("full-load power at 1500 rpm [kW]", 236.0, r.power_kw, 0.05 * 236.0, "predicted"));
+        rows.push(row("full-load power at 1500 rpm [kW]", 236.0, r.power_kw, 0.05 * 236.0, "calibrated"));
     }
     if let Some(r) = get("10-50") {
-        rows.push(row("10→50 % at 1180 rpm: final speed droop [rpm]", 25.0, droop_rpm(r), 5.0, "predicted"));
-        rows.push(row("10→50 %: boost response delay [cycles]", 12.0, boost_delay_cycles(r), 3.0, "predicted"));
+        rows.push(row("10→50 % at 1180 rpm: final speed droop [rpm]", 25.0, droop_rpm(r), 5.0, "calibrated"));
+        rows.push(row("10→50 %: boost response delay [cycles]", 12.0, boost_delay_cycles(r), 3.0, "calibrated"));
         let pm: Vec<f64> =
             r.cycles.iter().skip(30).take(21).map(|c| c.pmax_bar.iter().copied().fold(0.0, f64::max)).collect();
         let mean_pm = pm.iter().sum::<f64>() / pm.len().max(1) as f64;
