@@ -200,6 +200,10 @@ pub fn validate(
             f64::INFINITY,
             "predicted",
         ));
+        // A one-sided criterion (10 % or more), not a tolerance about a value.
+        if let Some(last) = rows.last_mut() {
+            last.within = spread >= 10.0;
+        }
         rows.push(row(
             "single-cylinder (all copy cylinder 1) vs multi-cylinder: max droop difference [rpm] (reported)",
             f64::NAN,

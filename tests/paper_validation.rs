@@ -1,0 +1,102 @@
+//! The 1998 paper's numbers against the calibrated MWM model (release mode:
+//! `cargo test --release --test paper_validation`). Each assertion states its tolerance and
+//! the source of the paper value; `calibrated` quantities are targets of `dieselsim
+//! calibrate`, the others are predictions. Quantities the model does not yet reproduce are
+//! listed in README.md ("Validation against the 1998 paper") and not asserted here.
+
+use dieselsim::config::{self, ScenarioConfig};
+use dieselsim::sim::calibrate::{evaluate, paper_targets};
+use dieselsim::sim::validate::{boost_delay_cycles, droop_rpm, max_droop_rpm};
+use dieselsim::sim::{RunResult, Simulation};
+use rayon::prelude::*;
+use std::path::Path;
+
+fn scenario(name: &str) -> ScenarioConfig {
+    config::load_scenario(&Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios").join(name)).expect("scenario")
+}
+
+fn run(s: &ScenarioConfig) -> RunResult {
+    let m = config::default_model();
+    let r = Simulation::new(&m, s, None).expect("builds").run();
+    assert!(r.error.is_none(), "run failed: {:?}", r.error);
+    r
+}
+
+/// Calibrated: every steady target of `dieselsim calibrate` within its σ (the validation
+/// issue's tolerances: torque and power ±5 %, bsfc in 200–230 g/kWh, boost in 1.6–1.7 bar,
+/// turbocharger speed in 40–45 krpm; fuel flows ±5 %, low-load peak pressure ±10 %).
+#[test]
+fn shipped_model_meets_its_steady_calibration_targets() {
+    let m = config::default_model();
+    let s = config::scenario_from_str(config::DEFAULT_SCENARIO_JSON, "default").unwrap();
+    let targets = paper_targets();
+    let v = evaluate(&m, &s, None, &targets).expect("steady points");
+    for (t, v) in targets.iter().zip(&v) {
+        println!("{:<55} paper {:>8.3}  model {:>8.3}  σ {}", t.name, t.value, v, t.sigma);
+    }
+    for (t, v) in targets.iter().zip(&v) {
+        assert!(
+            (v - t.value).abs() <= t.sigma,
+            "{}: model {v:.3}, paper {} ± {} ({})",
+            t.name,
+            t.value,
+            t.sigma,
+            t.source
+        );
+    }
+}
+
+/// 10→50 % at 1180 rpm (paper §5, Figure 5): final droop ≈25 rpm (±5 rpm, calibrated: the
+/// governor gain), boost response after ≈12 cycles (±3, calibrated: the brake fill time),
+/// max main-chamber pressure 60–65 bar during cycles 30–50 (predicted; mean of those cycles
+/// within ±10 % of 62.5 bar).
+#[test]
+fn load_10_50_droop_boost_delay_and_peak_pressure() {
+    let r = run(&scenario("load_10_50_1180rpm.json"));
+    let (droop, delay) = (droop_rpm(&r), boost_delay_cycles(&r));
+    let pm: Vec<f64> =
+        r.cycles.iter().skip(30).take(21).map(|c| c.pmax_bar.iter().copied().fold(0.0, f64::max)).collect();
+    let mean_pm = pm.iter().sum::<f64>() / pm.len() as f64;
+    println!(
+        "10→50 %: final droop {droop:.2} rpm, boost delay {delay} cycles, max pressure cycles 30–50 {mean_pm:.2} bar"
+    );
+    assert!((droop - 25.0).abs() <= 5.0, "final droop {droop:.2} rpm, paper 25 ± 5");
+    assert!((delay - 12.0).abs() <= 3.0, "boost delay {delay} cycles, paper 12 ± 3");
+    assert_eq!(pm.len(), 21, "the run has cycles 30–50");
+    assert!((mean_pm - 62.5).abs() <= 6.25, "max pressure {mean_pm:.2} bar in cycles 30–50, paper 60–65");
+}
+
+/// 1000→1350 rpm at 3 % load (paper §5, Figure 7; predicted): the maximum pressure returns
+/// to ≈50 bar at the end (±10 %).
+#[test]
+fn speed_increase_final_peak_pressure() {
+    let r = run(&scenario("speed_1000_1350_3pct.json"));
+    let pm = r.cycles.last().map(|c| c.pmax_bar.iter().copied().fold(0.0, f64::max)).unwrap();
+    println!("1000→1350 rpm: final max pressure {pm:.2} bar");
+    assert!((pm - 50.0).abs() <= 5.0, "final max pressure {pm:.2} bar, paper 50 ± 5");
+}
+
+/// Oil (the validation issue; predicted through the friction model, no per-case tuning): the
+/// 10→75 % droop grows strictly as SAE 30 gets colder, 90 → 60 → 40 → 30 °C, and the SAE 50
+/// at 30 °C droop is larger than the nominal one (its ratio is reported).
+#[test]
+fn colder_and_thicker_oil_gives_larger_droops() {
+    let names = [
+        "load_10_75_1180rpm.json",
+        "load_10_75_1180rpm_sae30_60c.json",
+        "load_10_75_1180rpm_sae30_40c.json",
+        "load_10_75_1180rpm_sae30_30c.json",
+        "load_10_75_1180rpm_sae50_30c.json",
+    ];
+    let droops: Vec<f64> = names.par_iter().map(|n| max_droop_rpm(&run(&scenario(n)))).collect();
+    println!(
+        "SAE 30 at 90/60/40/30 °C: {:?} rpm; SAE 50 at 30 °C: {:.2} rpm, ratio {:.2}",
+        &droops[..4],
+        droops[4],
+        droops[4] / droops[0]
+    );
+    for w in droops[..4].windows(2) {
+        assert!(w[1] > w[0], "droop not increasing as the oil gets colder: {:?}", &droops[..4]);
+    }
+    assert!(droops[4] > droops[0], "SAE 50 at 30 °C droop {:.2} not above the nominal {:.2}", droops[4], droops[0]);
+}
