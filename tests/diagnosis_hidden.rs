@@ -22,9 +22,20 @@ fn draw(seed: u64, lo: f64, hi: f64) -> f64 {
     rand_chacha::ChaCha8Rng::seed_from_u64(seed).random_range(lo..=hi)
 }
 
+/// The engine of these tests: the shipped MWM with a 1 s brake fill time constant instead of
+/// the calibrated 3 s. The tests' records are 1 s long (to keep the suite short); with the
+/// calibrated brake the boost hardly moves within 1 s, so a boost-sensor lag or an extra
+/// brake lag would leave almost no trace. The diagnosis itself does not depend on which
+/// engine generated the data; what it is given is only this base model and the files.
+fn test_engine() -> dieselsim::config::ModelConfig {
+    let mut m = dieselsim::config::default_model();
+    m.brake.fill_time_constant_s = 1.0;
+    m
+}
+
 /// Make fit and validation data with `hidden` on, diagnose them, return the report.
 fn diagnose_hidden(name: &str, hidden: &[(&str, Vec<f64>)]) -> Report {
-    let base = ModelInput { model: dieselsim::config::default_model(), dir: None };
+    let base = ModelInput { model: test_engine(), dir: None };
     let mechs: Vec<_> = hidden.iter().map(|(n, v)| (find(n).expect("catalogue name"), v.clone())).collect();
     let dir = std::env::temp_dir().join(format!("dieselsim_hidden_{}_{name}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
