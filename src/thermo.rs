@@ -223,6 +223,94 @@ pub struct GasModel {
     fuel_molar_mass: f64,
     /// Stoichiometric burned fraction x_st [-].
     x_st: f64,
+    /// Mixture polynomials of the low (T ≤ [`T_MID`]) and high temperature range.
+    mix: [MixRange; 2],
+}
+
+/// Temperature joining the two ranges of every species of [`GasModel`] \[K\]. The mixture
+/// polynomials ([`MixPoly`]) need one common joint; TM-4513 uses 1000 K for all four.
+const T_MID: f64 = 1000.0;
+const _: () = assert!(O2.t_mid == T_MID && N2.t_mid == T_MID && CO2.t_mid == T_MID && H2O.t_mid == T_MID);
+
+/// Mixture cp and sensible h at one composition in one temperature range, as polynomials
+/// in T [J/(kg K)], [J/kg]:
+///
+/// ```text
+/// cp(T)  = c0 + c1 T + c2 T² + c3 T³ + c4 T⁴
+/// h_s(T) = h0 + c0 T + c1 T²/2 + c2 T³/3 + c3 T⁴/4 + c4 T⁵/5
+/// ```
+///
+/// c_k = Σ Y_i R_i a_i,k+1 and h0 = Σ Y_i (R_i a_i,6 − h_i(T_REF)) (physics.md §1.1, §1.2,
+/// §1.5): the species sums of the NASA-7 terms, done once per composition instead of once
+/// per species and temperature (the mixture rule is linear in Y_i, so this is the same
+/// polynomial, only summed in another order). `cp` holds c0..c4, `h` holds
+/// [h0, c0, c1/2, c2/3, c3/4, c4/5].
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct MixPoly<S> {
+    cp: [S; 5],
+    h: [S; 6],
+}
+
+impl<S: Scalar> MixPoly<S> {
+    /// cp(T) [J/(kg K)] (Horner form).
+    #[inline]
+    fn cp(&self, t: S) -> S {
+        let c = &self.cp;
+        t * (t * (t * (t * c[4] + c[3]) + c[2]) + c[1]) + c[0]
+    }
+
+    /// h_s(T) [J/kg] (Horner form; no 1/T, so T → 0 stays finite).
+    #[inline]
+    fn h(&self, t: S) -> S {
+        let c = &self.h;
+        t * (t * (t * (t * (t * c[5] + c[4]) + c[3]) + c[2]) + c[1]) + c[0]
+    }
+}
+
+/// The mixture polynomial of one range as a function of x: coefficients
+/// `air + x · slope`, since Y_i(x) is linear in x (physics.md §1.3).
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct MixRange {
+    air: MixPoly<f64>,
+    slope: MixPoly<f64>,
+}
+
+impl MixRange {
+    /// Σ_i w_i (per-species polynomial) for species weights `w` (Y_i,air or dY_i/dx).
+    fn weighted(
+        species: &[Nasa7; N_SPECIES],
+        h_ref: &[f64; N_SPECIES],
+        w: &[f64; N_SPECIES],
+        high: bool,
+    ) -> MixPoly<f64> {
+        let mut p = MixPoly { cp: [0.0; 5], h: [0.0; 6] };
+        for ((sp, href), wi) in species.iter().zip(h_ref).zip(w) {
+            let a = if high { &sp.high } else { &sp.low };
+            let r = R_U / sp.molar_mass;
+            for (k, ak) in a[..5].iter().enumerate() {
+                p.cp[k] += wi * r * ak;
+                p.h[k + 1] += wi * r * ak / (k + 1) as f64;
+            }
+            p.h[0] += wi * (r * a[5] - href);
+        }
+        p
+    }
+
+    /// Coefficients at burned fraction x [-].
+    #[inline]
+    fn at<S: Scalar>(&self, x: S) -> MixPoly<S> {
+        MixPoly {
+            cp: std::array::from_fn(|k| x * self.slope.cp[k] + self.air.cp[k]),
+            h: std::array::from_fn(|k| x * self.slope.h[k] + self.air.h[k]),
+        }
+    }
+
+    /// (h_s, cp) at a fixed (f64) temperature `t` \[K\] and burned fraction x [-]: the
+    /// polynomials are evaluated in f64 and only the combination in x is in `S`.
+    #[inline]
+    fn hs_cp_at_fixed_t<S: Scalar>(&self, t: f64, x: S) -> (S, S) {
+        (x * self.slope.h(t) + self.air.h(t), x * self.slope.cp(t) + self.air.cp(t))
+    }
 }
 
 impl GasModel {
@@ -260,10 +348,16 @@ impl GasModel {
         // Y_O2(x_st) = 0: Y_O2,air (1 − x) = (−e_O2) x.
         let x_st = y_air[0] / (y_air[0] - e[0]);
 
+        let h_ref = species.map(|s| s.h_mass(T_REF));
+        let range = |high| MixRange {
+            air: MixRange::weighted(&species, &h_ref, &y_air, high),
+            slope: MixRange::weighted(&species, &h_ref, &dy_dx, high),
+        };
+        let mix = [range(false), range(true)];
         Self {
             species,
             r_species: species.map(|s| s.r_specific()),
-            h_ref: species.map(|s| s.h_mass(T_REF)),
+            h_ref,
             y_air,
             dy_dx,
             air_o2_mole_fraction,
@@ -271,6 +365,7 @@ impl GasModel {
             fuel_h,
             fuel_molar_mass,
             x_st,
+            mix,
         }
     }
 
@@ -377,28 +472,28 @@ impl GasModel {
         std::array::from_fn(|i| self.species[i].h_mass(t) - self.h_ref[i])
     }
 
-    /// Sensible enthalpy and cp of the mixture in one pass over the species:
-    /// (Σ Y_i h_s,i(T) [J/kg], Σ Y_i cp_i(T) [J/(kg K)]).
+    /// The mixture polynomials of the range holding temperature `t` \[K\]: T ≤ 1000 K takes
+    /// the low set, like [`Nasa7`] (and Cantera) for each species.
     #[inline]
-    fn hs_cp<S: Scalar>(&self, t: S, x: S) -> (S, S) {
-        let y = self.mass_fractions(x);
-        let t_re = t.re();
-        let mut h = S::zero();
-        let mut cp = S::zero();
-        for ((yi, sp), h_ref) in y.iter().zip(&self.species).zip(&self.h_ref) {
-            let a = sp.coeffs(t_re);
-            let scale = R_U / sp.molar_mass;
-            h += *yi * (h_r(a, t) * scale - *h_ref);
-            cp += *yi * (cp_r(a, t) * scale);
-        }
-        (h, cp)
+    fn mix_range(&self, t: f64) -> &MixRange {
+        &self.mix[usize::from(t > T_MID)]
     }
 
-    /// Mixture isobaric specific heat cp(T, x) = Σ Y_i(x) cp_i(T) [J/(kg K)] (physics.md §1.2).
+    /// Sensible enthalpy and cp of the mixture in one polynomial evaluation:
+    /// (Σ Y_i h_s,i(T) [J/kg], Σ Y_i cp_i(T) [J/(kg K)]) (physics.md §1.2, §1.5), by the
+    /// mixture polynomials ([`MixPoly`]).
+    #[inline]
+    fn hs_cp<S: Scalar>(&self, t: S, x: S) -> (S, S) {
+        let p = self.mix_range(t.re()).at(x);
+        (p.h(t), p.cp(t))
+    }
+
+    /// Mixture isobaric specific heat cp(T, x) = Σ Y_i(x) cp_i(T) [J/(kg K)] (physics.md §1.2),
+    /// by the mixture polynomial ([`MixPoly`]).
     pub fn cp<S: Scalar>(&self, t: S, x: S) -> S {
-        let y = self.mass_fractions(x);
-        let cp = self.cp_species(t);
-        (0..N_SPECIES).fold(S::zero(), |acc, i| acc + y[i] * cp[i])
+        let m = self.mix_range(t.re());
+        let c = |k: usize| x * m.slope.cp[k] + m.air.cp[k];
+        t * (t * (t * (t * c(4) + c(3)) + c(2)) + c(1)) + c(0)
     }
 
     /// Mixture isochoric specific heat cv = cp − R(x) [J/(kg K)] (ideal gas, physics.md §1.2).
@@ -441,14 +536,6 @@ impl GasModel {
         (0..N_SPECIES).fold(S::zero(), |acc, i| acc + (hs[i] - t * self.r_species[i]) * self.dy_dx[i])
     }
 
-    /// u_s(T, x) [J/kg] and cv(T, x) [J/(kg K)] in f64, one pass (for the Newton iteration).
-    #[inline]
-    fn u_cv_f64(&self, t: f64, x: f64) -> (f64, f64) {
-        let (h, cp) = self.hs_cp(t, x);
-        let r = self.r_gas(x);
-        (h - r * t, cp - r)
-    }
-
     /// Temperature T \[K\] with u_s(T, x) = u, for sensible internal energy `u` [J/kg] and
     /// burned fraction `x` [-]; `t_guess` \[K\] is a starting point (e.g. the previous step's T).
     ///
@@ -459,7 +546,8 @@ impl GasModel {
     /// Iterates are clamped to [`T_MIN_INVERSION`, `T_MAX_INVERSION`] = [150, 6000] K.
     ///
     /// The f64 result T0 is then refined by one Newton step in the scalar type,
-    /// `T = T0 + (u − u_s(T0, x))/cv(T0, x)`. Its real part moves by round-off only, and its
+    /// `T = T0 + (u − u_s(T0, x))/cv(T0, x)` (its real part is not moved across T_mid = 1000 K,
+    /// where the two fits disagree by ~1e-9). Its real part moves by round-off only, and its
     /// dual part is the exact implicit derivative: dT = du/cv − (∂u_s/∂x)_T dx/cv
     /// (implicit-function theorem), so a dual-number Jacobian needs no iteration derivative.
     ///
@@ -475,10 +563,27 @@ impl GasModel {
         if !u_re.is_finite() || !x_re.is_finite() {
             return c(f64::NAN);
         }
-        let t0: S = c(self.solve_t_f64(u_re, x_re, t_guess));
-        let (h, cp) = self.hs_cp(t0, x);
+        let t0 = self.solve_t_f64(u_re, x_re, t_guess);
+        // At the constant T0 the properties are linear in x: polynomials in f64, x in S.
+        let (h, cp) = self.mix_range(t0).hs_cp_at_fixed_t(t0, x);
         let r = self.r_gas(x);
-        t0 + (u - (h - r * t0)) / (cp - r)
+        let step = (u - (h - r * t0)) / (cp - r);
+        // T0 is a root of its own range's polynomial to round-off. If the round-off step
+        // crosses T_MID it would land on the other fit, which differs by ~1e-9 relative
+        // there (a residual of that size): keep the real part at T0, take only the dual part.
+        let crosses = (t0 <= T_MID) != (t0 + step.re() <= T_MID);
+        if crosses && step.re().abs() < 1e-9 { step - step.re() + t0 } else { step + t0 }
+    }
+
+    /// Temperature, sensible enthalpy and cp of a gas of sensible internal energy `u` [J/kg]
+    /// and burned fraction `x` [-]: (T \[K\], h_s(T, x) [J/kg], cp(T, x) [J/(kg K)]), T from
+    /// [`GasModel::temperature_from_u`] (same method, guess and edge cases), h_s and cp at that
+    /// T as [`GasModel::h_sensible`] and [`GasModel::cp`], sharing one set of mixture
+    /// coefficients (physics.md §1.2, §1.5).
+    pub fn state_from_u<S: Scalar>(&self, u: S, x: S, t_guess: f64) -> (S, S, S) {
+        let t = self.temperature_from_u(u, x, t_guess);
+        let (h, cp) = self.hs_cp(t, x);
+        (t, h, cp)
     }
 
     /// Safeguarded Newton iteration of [`GasModel::temperature_from_u`], in f64 \[K\].
@@ -497,8 +602,13 @@ impl GasModel {
         // an unknown end is the clamp bound, which a Newton step may jump to once.
         let (mut lo, mut lo_known) = (T_MIN_INVERSION, false);
         let (mut hi, mut hi_known) = (T_MAX_INVERSION, false);
+        // x is fixed: form both ranges' mixture coefficients once, not in every iteration.
+        let r = self.r_gas(x);
+        let poly = [self.mix[0].at(x), self.mix[1].at(x)];
         for _ in 0..MAX_ITER {
-            let (us, cv) = self.u_cv_f64(t, x);
+            // u_s(T, x) and cv(T, x) [J/kg], [J/(kg K)].
+            let p = &poly[usize::from(t > T_MID)];
+            let (us, cv) = (p.h(t) - r * t, p.cp(t) - r);
             let f = us - u;
             if !f.is_finite() {
                 return f64::NAN;
@@ -583,6 +693,29 @@ mod tests {
                 assert!(rel(sp.u_mass(td).eps, sp.cp_mass(t) - sp.r_specific()) < 1e-12);
             }
         }
+    }
+
+    #[test]
+    fn mixture_polynomials_equal_species_sums() {
+        // The mixture polynomials only re-order the sums Σ Y_i h_s,i and Σ Y_i cp_i.
+        let gas = GasModel::diesel();
+        let mut worst: f64 = 0.0;
+        for x in [0.0, 0.02, gas.x_stoich(), 1.2 * gas.x_stoich()] {
+            let y = gas.mass_fractions(x);
+            for t in [200.0, 298.15, 300.0, 999.9, 1000.0, 1000.1, 1800.0, 3000.0, 6000.0] {
+                let hs = gas.h_sensible_species(t);
+                let cps = gas.cp_species(t);
+                let h: f64 = (0..N_SPECIES).map(|i| y[i] * hs[i]).sum();
+                let cp: f64 = (0..N_SPECIES).map(|i| y[i] * cps[i]).sum();
+                // h_s is a difference of terms of size ~cp T (and, for CO2 and H2O, of the
+                // formation enthalpies): compare against that size, not against h_s itself.
+                let h_scale: f64 = cp * t + (0..N_SPECIES).map(|i| (y[i] * gas.h_ref[i]).abs()).sum::<f64>();
+                let (dh, dc) = ((gas.h_sensible(t, x) - h).abs() / h_scale, rel(gas.cp(t, x), cp));
+                worst = worst.max(dh).max(dc);
+            }
+        }
+        println!("mixture polynomial vs species sums: max rel diff {worst:.2e}");
+        assert!(worst < 1e-14, "{worst}");
     }
 
     #[test]

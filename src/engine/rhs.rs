@@ -73,20 +73,11 @@ impl Engine {
         // Guard the composition against round-off at tiny masses: x stays in [0, 1).
         let x = y[vol::MB] / m;
         let u = y[vol::U] / m;
-        let t = self.gas.temperature_from_u(u, x, 800.0);
+        let (t, h, cp) = self.gas.state_from_u(u, x, 800.0);
         let r = self.gas.r_gas(x);
         let p = m * r * t / v;
-        Gas {
-            m,
-            x,
-            t,
-            p,
-            r,
-            cp: self.gas.cp(t, x),
-            gamma: self.gas.gamma(t, x),
-            h: self.gas.h_sensible(t, x),
-            rho: m / v,
-        }
+        // γ = cp/cv with cv = cp − R, as GasModel::gamma (physics.md §1.2).
+        Gas { m, x, t, p, r, cp, gamma: cp / (cp - r), h, rho: m / v }
     }
 
     /// Main-chamber volume of cylinder `k` at crank angle `theta` [m³].
