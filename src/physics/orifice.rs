@@ -31,14 +31,16 @@ pub fn mass_flux_forward<S: Scalar>(up: &Donor<S>, p_down: S) -> S {
     let g = up.gamma;
     let pr = p_down / up.p;
     let base = up.p / (up.r * up.t).sqrt();
-    let pr_crit = (g + 1.0).recip() * 2.0;
-    let pr_crit = pr_crit.powd(g / (g - 1.0));
+    // The critical ratio only chooses the branch: its real part is enough.
+    let gr = g.re();
+    let pr_crit = (2.0 / (gr + 1.0)).powf(gr / (gr - 1.0));
+    // pr^((γ−1)/γ) = pr / pr^(1/γ): one power instead of two.
     let unchoked = |pr: S| -> S {
-        let e = (g - 1.0) / g;
-        let inner = (-pr.powd(e) + 1.0) * (g * 2.0 / (g - 1.0));
-        pr.powd(g.recip()) * inner.sqrt()
+        let a = (pr.ln() / g).exp();
+        let inner = (-(pr / a) + 1.0) * (g * 2.0 / (g - 1.0));
+        a * inner.sqrt()
     };
-    let psi = if pr.re() <= pr_crit.re() {
+    let psi = if pr.re() <= pr_crit {
         g.sqrt() * ((g + 1.0).recip() * 2.0).powd((g + 1.0) / ((g - 1.0) * 2.0))
     } else if pr.re() < PR_LINEAR {
         unchoked(pr)
