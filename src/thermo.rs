@@ -225,6 +225,10 @@ pub struct GasModel {
     x_st: f64,
     /// Mixture polynomials of the low (T ≤ [`T_MID`]) and high temperature range.
     mix: [MixRange; 2],
+    /// u_s(T_j, x) = air + x · slope at T_j = 150 K + j [`GUESS_DT`] [J/kg], for the
+    /// inversion's starting point ([`GasModel::t_guess`]).
+    guess_u_air: [f64; GUESS_INTERVALS + 1],
+    guess_u_slope: [f64; GUESS_INTERVALS + 1],
 }
 
 /// Temperature joining the two ranges of every species of [`GasModel`] \[K\]. The mixture
@@ -265,7 +269,20 @@ impl<S: Scalar> MixPoly<S> {
         let c = &self.h;
         t * (t * (t * (t * (t * c[5] + c[4]) + c[3]) + c[2]) + c[1]) + c[0]
     }
+
+    /// dcp/dT = c1 + 2 c2 T + 3 c3 T² + 4 c4 T³ [J/(kg K²)] (Horner form).
+    #[inline]
+    fn dcp_dt(&self, t: S) -> S {
+        let c = &self.cp;
+        t * (t * (t * (c[4] * 4.0) + c[3] * 3.0) + c[2] * 2.0) + c[1]
+    }
 }
+
+/// Number of intervals of the table behind [`GasModel::t_guess`].
+const GUESS_INTERVALS: usize = 64;
+
+/// Node spacing of that table \[K\]: [`T_MIN_INVERSION`] to [`T_MAX_INVERSION`].
+const GUESS_DT: f64 = (T_MAX_INVERSION - T_MIN_INVERSION) / GUESS_INTERVALS as f64;
 
 /// The mixture polynomial of one range as a function of x: coefficients
 /// `air + x · slope`, since Y_i(x) is linear in x (physics.md §1.3).
@@ -354,9 +371,17 @@ impl GasModel {
             slope: MixRange::weighted(&species, &h_ref, &dy_dx, high),
         };
         let mix = [range(false), range(true)];
+        // u_s(T, x) = h_s(T, x) − R(x) T is linear in x: its value at x = 0 and its slope.
+        let r_species = species.map(|s| s.r_specific());
+        let r_air: f64 = (0..N_SPECIES).map(|i| y_air[i] * r_species[i]).sum();
+        let r_slope: f64 = (0..N_SPECIES).map(|i| dy_dx[i] * r_species[i]).sum();
+        let node = |j: usize| T_MIN_INVERSION + j as f64 * GUESS_DT;
+        let m = |t: f64| &mix[usize::from(t > T_MID)];
+        let guess_u_air = std::array::from_fn(|j| m(node(j)).air.h(node(j)) - r_air * node(j));
+        let guess_u_slope = std::array::from_fn(|j| m(node(j)).slope.h(node(j)) - r_slope * node(j));
         Self {
             species,
-            r_species: species.map(|s| s.r_specific()),
+            r_species,
             h_ref,
             y_air,
             dy_dx,
@@ -366,6 +391,8 @@ impl GasModel {
             fuel_molar_mass,
             x_st,
             mix,
+            guess_u_air,
+            guess_u_slope,
         }
     }
 
@@ -540,16 +567,19 @@ impl GasModel {
     /// burned fraction `x` [-]; `t_guess` \[K\] is a starting point (e.g. the previous step's T).
     ///
     /// Method (physics.md §1.2): Newton's method in f64 on u_s(T, x.re()) − u.re() = 0 with
-    /// du_s/dT = cv, from `t_guess`, to |ΔT| < 1e-10 K (3–4 iterations from a nearby guess).
+    /// du_s/dT = cv, from `t_guess`, to |T − T*| < 1e-10 K: the last step is below 1e-10 K or
+    /// the quadratic-convergence estimate of the error after it is below 1e-11 K (two
+    /// iterations from [`GasModel::t_guess`]).
     /// Each iterate also tightens a bracket [lo, hi]; a Newton step that leaves the bracket,
     /// is non-finite or meets cv ≤ 0 is replaced by bisection, so the iteration cannot diverge.
     /// Iterates are clamped to [`T_MIN_INVERSION`, `T_MAX_INVERSION`] = [150, 6000] K.
     ///
     /// The f64 result T0 is then refined by one Newton step in the scalar type,
     /// `T = T0 + (u − u_s(T0, x))/cv(T0, x)` (its real part is not moved across T_mid = 1000 K,
-    /// where the two fits disagree by ~1e-9). Its real part moves by round-off only, and its
-    /// dual part is the exact implicit derivative: dT = du/cv − (∂u_s/∂x)_T dx/cv
-    /// (implicit-function theorem), so a dual-number Jacobian needs no iteration derivative.
+    /// where the two fits disagree by ~1e-9). Its real part moves by at most the f64 error
+    /// (~1e-11 K) and lands on the root to round-off, and its dual part is the implicit
+    /// derivative dT = du/cv − (∂u_s/∂x)_T dx/cv (implicit-function theorem; cv at T0, exact to
+    /// ~1e-14 relative), so a dual-number Jacobian needs no iteration derivative.
     ///
     /// Edge cases (never panics):
     /// * `u` or `x` not finite: returns NaN, so the solver rejects the step.
@@ -577,13 +607,35 @@ impl GasModel {
 
     /// Temperature, sensible enthalpy and cp of a gas of sensible internal energy `u` [J/kg]
     /// and burned fraction `x` [-]: (T \[K\], h_s(T, x) [J/kg], cp(T, x) [J/(kg K)]), T from
-    /// [`GasModel::temperature_from_u`] (same method, guess and edge cases), h_s and cp at that
-    /// T as [`GasModel::h_sensible`] and [`GasModel::cp`], sharing one set of mixture
-    /// coefficients (physics.md §1.2, §1.5).
-    pub fn state_from_u<S: Scalar>(&self, u: S, x: S, t_guess: f64) -> (S, S, S) {
-        let t = self.temperature_from_u(u, x, t_guess);
+    /// [`GasModel::temperature_from_u`] (same method and edge cases) started at
+    /// [`GasModel::t_guess`], h_s and cp at that T as [`GasModel::h_sensible`] and
+    /// [`GasModel::cp`] (physics.md §1.2, §1.5). A pure function of (u, x).
+    pub fn state_from_u<S: Scalar>(&self, u: S, x: S) -> (S, S, S) {
+        let t = self.temperature_from_u(u, x, self.t_guess(u.re(), x.re()));
         let (h, cp) = self.hs_cp(t, x);
         (t, h, cp)
+    }
+
+    /// Starting temperature for the inversion of u_s(T, x) = u \[K\], for `u` [J/kg] and `x` [-]:
+    /// linear interpolation in a table of u_s(T_j, x) at 65 nodes from 150 K to 6000 K
+    /// (91.4 K apart; the interval by bisection). The interpolation error is below
+    /// (ΔT²/8)·max|cv'|/cv ≈ 0.4 K, so Newton needs two steps from it. Outside the table the
+    /// end interval is continued; a non-finite result (NaN input) is passed on, which
+    /// [`GasModel::temperature_from_u`] replaces by its default start.
+    pub fn t_guess(&self, u: f64, x: f64) -> f64 {
+        let u_at = |j: usize| x * self.guess_u_slope[j] + self.guess_u_air[j];
+        // Largest j < GUESS_INTERVALS with u_s(T_j) ≤ u (0 if none): u_s increases with T.
+        let (mut lo, mut hi) = (0, GUESS_INTERVALS);
+        while hi - lo > 1 {
+            let mid = (lo + hi) / 2;
+            if u_at(mid) <= u {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        let (u0, u1) = (u_at(lo), u_at(lo + 1));
+        T_MIN_INVERSION + (lo as f64 + (u - u0) / (u1 - u0)) * GUESS_DT
     }
 
     /// Safeguarded Newton iteration of [`GasModel::temperature_from_u`], in f64 \[K\].
@@ -626,8 +678,15 @@ impl GasModel {
             }
             let newton = t - f / cv;
             // Converged (tested before the bracket logic: a converged step lands on the end of
-            // the bracket that t itself just became).
-            if cv > 0.0 && (newton - t).abs() < TOL {
+            // the bracket that t itself just became): either the step itself is below TOL, or
+            // the error left after it, (|cv'|/(2 cv)) step² for Newton's quadratic convergence,
+            // is below TOL/10. |cv'|/cv is floored at 4e-4 /K, its maximum for 150–6000 K and
+            // 0 ≤ x ≤ 1.2 x_st, so only steps < 2.2e-4 K qualify, where the quadratic model
+            // holds. Not within 1 K of T_MID, where the two fits (and cv) jump.
+            let step = newton - t;
+            let k = (p.dcp_dt(t) / cv).abs().max(4e-4);
+            let quadratic = (t - T_MID).abs() > 1.0 && 0.5 * k * step * step < 0.1 * TOL;
+            if cv > 0.0 && (step.abs() < TOL || quadratic) {
                 return newton;
             }
             let t_new = if cv > 0.0 && newton > lo && newton < hi {
@@ -816,6 +875,29 @@ mod tests {
         }
         println!("u round trip: max |ΔT| = {worst:.2e} K");
         assert!(worst < 1e-9, "{worst}");
+    }
+
+    #[test]
+    fn t_guess_is_within_half_a_kelvin_and_state_from_u_inverts() {
+        let gas = GasModel::diesel();
+        let mut worst: f64 = 0.0;
+        for k in 0..=6 {
+            let x = 1.2 * gas.x_stoich() * k as f64 / 6.0;
+            let mut t = 150.0;
+            while t <= 6000.0 {
+                let u = gas.u_sensible(t, x);
+                worst = worst.max((gas.t_guess(u, x) - t).abs());
+                if (t - 1000.0).abs() > 1.0 {
+                    let (tb, h, cp) = gas.state_from_u(u, x);
+                    assert!((tb - t).abs() < 1e-9, "T {tb} vs {t}");
+                    assert!((h - gas.h_sensible(tb, x)).abs() < 1e-12 * gas.h_sensible(tb, x).abs().max(1.0));
+                    assert!((cp - gas.cp(tb, x)).abs() < 1e-12 * cp);
+                }
+                t += 7.3;
+            }
+        }
+        println!("t_guess: max |error| {worst:.3} K");
+        assert!(worst < 0.5, "{worst}");
     }
 
     #[test]

@@ -73,7 +73,7 @@ impl Engine {
         // Guard the composition against round-off at tiny masses: x stays in [0, 1).
         let x = y[vol::MB] / m;
         let u = y[vol::U] / m;
-        let (t, h, cp) = self.gas.state_from_u(u, x, 800.0);
+        let (t, h, cp) = self.gas.state_from_u(u, x);
         let r = self.gas.r_gas(x);
         let p = m * r * t / v;
         // γ = cp/cv with cv = cp − R, as GasModel::gamma (physics.md §1.2).
