@@ -293,15 +293,31 @@ fn fb_slope<S: Scalar>(h0: f64, h1: f64, del0: S, del1: S) -> S {
     }
 }
 
-/// Cubic Hermite on one interval of width `h`, local coordinate `t` ∈ [0, 1].
-fn hermite<S: Scalar>(t: S, h: f64, y0: S, y1: S, d0: S, d1: S) -> S {
+/// Cubic Hermite basis [h00, h10, h01, h11] at local coordinate `t` ∈ [0, 1].
+#[inline]
+fn hermite_basis<S: Scalar>(t: S) -> [S; 4] {
     let t2 = t * t;
     let t3 = t2 * t;
-    let h00 = t3 * 2.0 - t2 * 3.0 + 1.0;
-    let h10 = t3 - t2 * 2.0 + t;
-    let h01 = t2 * 3.0 - t3 * 2.0;
-    let h11 = t3 - t2;
-    h00 * y0 + h10 * d0 * h + h01 * y1 + h11 * d1 * h
+    [t3 * 2.0 - t2 * 3.0 + 1.0, t3 - t2 * 2.0 + t, t2 * 3.0 - t3 * 2.0, t3 - t2]
+}
+
+/// Cubic Hermite through (y0, d0), (y1, d1) with basis `w` ([`hermite_basis`]) on an
+/// interval of width `h`.
+#[inline]
+fn hermite_with<S: Scalar + std::ops::Mul<Y, Output = S>, Y: Scalar>(
+    w: &[S; 4],
+    h: f64,
+    y0: Y,
+    y1: Y,
+    d0: Y,
+    d1: Y,
+) -> S {
+    w[0] * y0 + w[1] * d0 * h + w[2] * y1 + w[3] * d1 * h
+}
+
+/// Cubic Hermite on one interval of width `h`, local coordinate `t` ∈ [0, 1].
+fn hermite<S: Scalar>(t: S, h: f64, y0: S, y1: S, d0: S, d1: S) -> S {
+    hermite_with(&hermite_basis(t), h, y0, y1, d0, d1)
 }
 
 /// Index i of the interval [x_i, x_{i+1}] for x (clamped to [0, n−2]).
@@ -342,6 +358,13 @@ fn pchip_local<S: Scalar>(xs: &[f64], i: usize, yv: impl Fn(usize) -> S, xq: S) 
     hermite((xq - xs[i]) / h, h, y0, y1, d0, d1)
 }
 
+/// Interval `i` (width `h`) and Hermite basis `w` of a query point of a [`Pchip`].
+struct Basis<S> {
+    i: usize,
+    h: f64,
+    w: [S; 4],
+}
+
 /// A PCHIP through fixed f64 data, with precomputed node slopes.
 #[derive(Debug, Clone)]
 struct Pchip {
@@ -373,13 +396,36 @@ impl Pchip {
     /// Value; outside the data the end cubic is continued (used for β, which only leaves
     /// [0, 1] by rounding).
     fn eval<S: Scalar>(&self, xq: S) -> S {
-        let n = self.x.len();
-        if n < 2 {
-            return c(self.y.first().copied().unwrap_or(0.0));
+        match self.basis(xq) {
+            Some(b) => self.eval_with(&b),
+            None => c(self.y.first().copied().unwrap_or(0.0)),
+        }
+    }
+
+    /// The interval of `xq` and its Hermite basis, for evaluating several PCHIPs on the same
+    /// nodes with one look-up ([`Pchip::eval_with`]); `None` with fewer than two nodes.
+    #[inline]
+    fn basis<S: Scalar>(&self, xq: S) -> Option<Basis<S>> {
+        if self.x.len() < 2 {
+            return None;
         }
         let i = locate(&self.x, xq.re());
         let h = self.x[i + 1] - self.x[i];
-        hermite((xq - self.x[i]) / h, h, c(self.y[i]), c(self.y[i + 1]), c(self.d[i]), c(self.d[i + 1]))
+        Some(Basis { i, h, w: hermite_basis((xq - self.x[i]) / h) })
+    }
+
+    /// Value from a basis found on this PCHIP's nodes (or on identical ones).
+    #[inline]
+    fn eval_with<S: Scalar>(&self, b: &Basis<S>) -> S {
+        let i = b.i;
+        hermite_with(&b.w, b.h, self.y[i], self.y[i + 1], self.d[i], self.d[i + 1])
+    }
+
+    /// First (`last` false) or last node value: what [`Pchip::eval`] gives exactly at the
+    /// first or last node (the Hermite basis there is [1, 0, 0, 0] or [0, 0, 1, 0]).
+    fn end_value(&self, last: bool) -> f64 {
+        let v = if last { self.y.last() } else { self.y.first() };
+        v.copied().unwrap_or(0.0)
     }
 
     /// Value, held constant outside the data.
@@ -581,11 +627,39 @@ struct CompLine {
     eta: Pchip,
 }
 
+impl CompLine {
+    /// [ṁ/ν, h/ν², η] at `on`. The three PCHIPs share the β nodes of the line, so one
+    /// interval look-up and one Hermite basis serve all three.
+    fn eval_all<S: Scalar>(&self, on: On<S>) -> [S; 3] {
+        match on {
+            On::Beta(beta) => match self.q_flow.basis(beta) {
+                Some(b) => [self.q_flow.eval_with(&b), self.q_head.eval_with(&b), self.eta.eval_with(&b)],
+                None => [self.q_flow.eval(beta), self.q_head.eval(beta), self.eta.eval(beta)],
+            },
+            On::Surge | On::Choke => {
+                let last = matches!(on, On::Choke);
+                [self.q_flow.end_value(last), self.q_head.end_value(last), self.eta.end_value(last)].map(c)
+            }
+        }
+    }
+
+    /// h/ν² at `on`.
+    fn head<S: Scalar>(&self, on: On<S>) -> S {
+        match on {
+            On::Beta(beta) => self.q_head.eval(beta),
+            On::Surge => c(self.q_head.end_value(false)),
+            On::Choke => c(self.q_head.end_value(true)),
+        }
+    }
+}
+
+/// Where a speed line is read: at β, or at its surge (β = 0) or choke (β = 1) end. The ends
+/// are the tabulated end points, read directly (what the PCHIPs give there, exactly).
 #[derive(Clone, Copy)]
-enum Q {
-    Flow,
-    Head,
-    Eta,
+enum On<S> {
+    Beta(S),
+    Surge,
+    Choke,
 }
 
 /// Result of a compressor map look-up (map scale applied).
@@ -715,32 +789,36 @@ impl Compressor {
         mdot_corr * (p01 / self.p_ref) / (floor_re(t01, T_FLOOR_K) / self.t_ref).sqrt()
     }
 
-    fn q_line<S: Scalar>(&self, k: usize, beta: S, q: Q) -> S {
-        let l = &self.lines[k];
-        match q {
-            Q::Flow => l.q_flow.eval(beta),
-            Q::Head => l.q_head.eval(beta),
-            Q::Eta => l.eta.eval(beta),
-        }
-    }
-
-    /// Normalised quantity interpolated across speed lines (PCHIP in ν), ν in the map range.
-    fn q_interp<S: Scalar>(&self, nu: S, beta: S, q: Q) -> S {
+    /// [ṁ/ν, h/ν², η] interpolated across speed lines (PCHIP in ν), ν in the map range.
+    /// Each of the (up to four) lines the PCHIP needs is read once for all three.
+    fn q_interp_all<S: Scalar>(&self, nu: S, on: On<S>) -> [S; 3] {
         let i = locate(&self.nu, nu.re());
-        pchip_local(&self.nu, i, |k| self.q_line(k, beta, q), nu)
+        let first = i.saturating_sub(1);
+        let last = (i + 2).min(self.lines.len() - 1);
+        let mut vals = [[S::zero(); 3]; 4];
+        for k in first..=last {
+            vals[k - first] = self.lines[k].eval_all(on);
+        }
+        std::array::from_fn(|q| pchip_local(&self.nu, i, |k| vals[k - first][q], nu))
     }
 
-    /// Pressure ratio (map axis, unscaled) on the speed line ν ≥ 0 at β.
-    fn pr_at<S: Scalar>(&self, nu: S, beta: S) -> S {
+    /// h/ν² interpolated across speed lines (PCHIP in ν), ν in the map range.
+    fn head_interp<S: Scalar>(&self, nu: S, on: On<S>) -> S {
+        let i = locate(&self.nu, nu.re());
+        pchip_local(&self.nu, i, |k| self.lines[k].head(on), nu)
+    }
+
+    /// Pressure ratio (map axis, unscaled) on the speed line ν ≥ 0 at `on`.
+    fn pr_at<S: Scalar>(&self, nu: S, on: On<S>) -> S {
         let nu0 = self.nu[0];
         if nu.re() < nu0 {
-            pr_from_head(nu * nu * self.q_line(0, beta, Q::Head))
+            pr_from_head(nu * nu * self.lines[0].head(on))
         } else if nu.re() > 1.0 {
             let top = self.lines.len() - 1;
-            let pr_top = pr_from_head(self.q_line(top, beta, Q::Head));
+            let pr_top = pr_from_head(self.lines[top].head(on));
             (pr_top - 1.0) * nu.powf(1.2) + 1.0
         } else {
-            pr_from_head(nu * nu * self.q_interp(nu, beta, Q::Head))
+            pr_from_head(nu * nu * self.head_interp(nu, on))
         }
     }
 
@@ -754,25 +832,26 @@ impl Compressor {
     ///   w = 0 at ν = 0), which keeps η continuous in (N, PR) at N = 0;
     /// * ν > 1: OpenWAM `TSAEMap::InterpolateMAP`: ṁ ∝ ν^1.2, (PR − 1) ∝ ν^1.2,
     ///   η × exp(1 − ν).
-    fn line_point<S: Scalar>(&self, nu: S, beta: S) -> (S, S, S) {
+    fn line_point<S: Scalar>(&self, nu: S, on: On<S>) -> (S, S, S) {
         let nu0 = self.nu[0];
         if nu.re() < nu0 {
-            let m = nu * self.q_line(0, beta, Q::Flow);
-            let pr = pr_from_head(nu * nu * self.q_line(0, beta, Q::Head));
+            let [flow, head, eta0] = self.lines[0].eval_all(on);
+            let m = nu * flow;
+            let pr = pr_from_head(nu * nu * head);
             let w = smoothstep(nu / nu0);
-            let eta = self.q_line(0, beta, Q::Eta) * w + (c::<S>(1.0) - w) * self.eta_zero_speed;
+            let eta = eta0 * w + (c::<S>(1.0) - w) * self.eta_zero_speed;
             (m, pr, eta)
         } else if nu.re() > 1.0 {
             let top = self.lines.len() - 1;
+            let [flow, head, eta_top] = self.lines[top].eval_all(on);
             let s = nu.powf(1.2);
-            let m = self.q_line(top, beta, Q::Flow) * s;
-            let pr = (pr_from_head(self.q_line(top, beta, Q::Head)) - 1.0) * s + 1.0;
-            let eta = self.q_line(top, beta, Q::Eta) * (-nu + 1.0).exp();
+            let m = flow * s;
+            let pr = (pr_from_head(head) - 1.0) * s + 1.0;
+            let eta = eta_top * (-nu + 1.0).exp();
             (m, pr, eta)
         } else {
-            let m = nu * self.q_interp(nu, beta, Q::Flow);
-            let pr = pr_from_head(nu * nu * self.q_interp(nu, beta, Q::Head));
-            (m, pr, self.q_interp(nu, beta, Q::Eta))
+            let [flow, head, eta] = self.q_interp_all(nu, on);
+            (nu * flow, pr_from_head(nu * nu * head), eta)
         }
     }
 
@@ -781,7 +860,7 @@ impl Compressor {
     fn invert_beta(&self, nu: f64, target: f64, pr_surge: f64, pr_choke: f64) -> (f64, f64) {
         let (mut lo, mut hi) = (0.0_f64, 1.0_f64);
         let eval = |b: f64| {
-            let v = self.pr_at(Dual64::from(nu), Dual64::new(b, 1.0));
+            let v = self.pr_at(Dual64::from(nu), On::Beta(Dual64::new(b, 1.0)));
             (v.re - target, v.eps)
         };
         let (g0, g1) = (pr_surge - target, pr_choke - target);
@@ -838,8 +917,8 @@ impl Compressor {
             bump(&counter.above_max_speed);
         }
         let pr_map = (pr - 1.0) / self.scale.pr + 1.0;
-        let pr_s = self.pr_at(nu, c::<S>(0.0));
-        let pr_c = self.pr_at(nu, c::<S>(1.0));
+        let pr_s = self.pr_at(nu, On::Surge);
+        let pr_c = self.pr_at(nu, On::Choke);
         let nu0 = self.nu[0];
         let nu0_4 = nu0.powi(4);
         let k_pass = c::<S>(K_PASSAGE * nu0_4) / (nu.powi(4) + nu0_4);
@@ -847,7 +926,7 @@ impl Compressor {
             if pr_map.re() > pr_s.re() * (1.0 + 1e-12) {
                 bump(&counter.left_of_surge);
             }
-            let (m_s, _, eta_s) = self.line_point(nu, c::<S>(0.0));
+            let (m_s, _, eta_s) = self.line_point(nu, On::Surge);
             let dp_so = floor_re(pr_s - 1.0, 0.0) * SURGE_SHUTOFF_FRAC + DPR_MIN;
             let k = m_s / dp_so + k_pass;
             (m_s - k * (pr_map - pr_s), eta_s)
@@ -855,19 +934,19 @@ impl Compressor {
             if pr_map.re() < pr_c.re() * (1.0 - 1e-12) {
                 bump(&counter.right_of_choke);
             }
-            let (m_c, _, eta_c) = self.line_point(nu, c::<S>(1.0));
+            let (m_c, _, eta_c) = self.line_point(nu, On::Choke);
             let dp_ch = floor_re(pr_c - 1.0, 0.0) * CHOKE_DROP_FRAC + DPR_MIN;
             let k = m_c / dp_ch + k_pass;
             (m_c + k * (pr_c - pr_map), eta_c)
         } else {
             let (b0, dg) = self.invert_beta(nu.re(), pr_map.re(), pr_s.re(), pr_c.re());
             let beta = if dg.is_finite() && dg.abs() > 1e-300 {
-                let g = self.pr_at(nu, c::<S>(b0)) - pr_map;
+                let g = self.pr_at(nu, On::Beta(c::<S>(b0))) - pr_map;
                 c::<S>(b0) - g / dg
             } else {
                 c::<S>(b0)
             };
-            let (m, _, eta) = self.line_point(nu, beta);
+            let (m, _, eta) = self.line_point(nu, On::Beta(beta));
             (m, eta)
         };
         CompressorPoint { mdot_corr: m * self.scale.flow, eta: floor_re(eta * self.scale.eta, ETA_C_MIN) }
@@ -878,8 +957,8 @@ impl Compressor {
     /// Not counted as extrapolation.
     pub fn line_ends(&self, n_corr_rpm: f64) -> ((f64, f64), (f64, f64)) {
         let nu = n_corr_rpm.max(0.0) / self.n_max_rpm;
-        let (ms, ps, _) = self.line_point(nu, 0.0);
-        let (mc, pc, _) = self.line_point(nu, 1.0);
+        let (ms, ps, _) = self.line_point(nu, On::Surge);
+        let (mc, pc, _) = self.line_point(nu, On::Choke);
         let sp = |p: f64| 1.0 + (p - 1.0) * self.scale.pr;
         ((ms * self.scale.flow, sp(ps)), (mc * self.scale.flow, sp(pc)))
     }
@@ -1852,6 +1931,25 @@ mod tests {
     // ----------------------------------------------------------------------------------
     // compressor evaluation
     // ----------------------------------------------------------------------------------
+
+    #[test]
+    fn line_ends_and_shared_lookups_are_exact() {
+        // On::Surge / On::Choke read the end nodes; they must equal the PCHIPs at β = 0, 1
+        // bit for bit, and the shared-basis evaluation must equal the separate ones.
+        let cmp = comp();
+        for nu in [0.1, cmp.nu[0], 0.5, 0.77, 1.0, 1.1] {
+            for (end, b) in [(On::Surge, 0.0), (On::Choke, 1.0)] {
+                assert_eq!(cmp.line_point(nu, end), cmp.line_point(nu, On::Beta(b)), "nu {nu} beta {b}");
+                assert_eq!(cmp.pr_at(nu, end), cmp.pr_at(nu, On::Beta(b)), "nu {nu} beta {b}");
+            }
+            for b in [0.0, 0.13, 0.5, 0.91, 1.0] {
+                for l in &cmp.lines {
+                    let all = l.eval_all(On::Beta(b));
+                    assert_eq!(all, [l.q_flow.eval(b), l.q_head.eval(b), l.eta.eval(b)]);
+                }
+            }
+        }
+    }
 
     #[test]
     fn compressor_reproduces_tabulated_points() {
