@@ -146,7 +146,11 @@ fn hidden_pressure_tdc_offset() {
 
 #[test]
 fn hidden_sensor_lag() {
-    let s = draw(13, 0.1, 0.3);
+    // 0.2–0.5 s (it was 0.1–0.3 s with the first-guess model): the calibrated engine's boost
+    // rises less in the 1 s validation step, and a 0.17 s lag then left an error of only
+    // about 1.5 σ of the boost noise, so even the exact lag (fitted 0.1666 s for a true
+    // 0.1676 s) gained 45 % RMSE, not the 50 % the test asks.
+    let s = draw(13, 0.2, 0.5);
     let r = diagnose_hidden("sensor", &[("sensor_lag", vec![s])]);
     check(&r, "sensor_lag", "time_constant_s", s, "boost_bar");
 }

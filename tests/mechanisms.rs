@@ -84,7 +84,10 @@ fn transient_compressor_lowers_the_early_boost() {
 
 #[test]
 fn aftercooler_inertia_delays_the_charge_temperature_rise() {
-    let (m, s) = inputs();
+    let (mut m, s) = inputs();
+    // A 1 s brake fill instead of the calibrated 3 s, so that the charge temperature rises
+    // within the 1.5 s run (with 3 s the early AFR changed by 4e-3, below what the lag moves).
+    m.brake.fill_time_constant_s = 1.0;
     let base = run(&m, &s);
     let mut mm = m.clone();
     mm.mechanisms.aftercooler_inertia = Some(config::model::AftercoolerInertiaCfg { time_constant_s: 5.0 });
