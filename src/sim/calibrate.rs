@@ -34,7 +34,8 @@ pub enum Quantity {
 }
 
 impl Quantity {
-    fn read(self, r: &SteadyReport) -> f64 {
+    /// The quantity in a steady report.
+    pub fn read(self, r: &SteadyReport) -> f64 {
         match self {
             Self::TorqueNm => r.net_torque_nm.min(r.torque_nm),
             Self::PowerKw => r.power_kw,

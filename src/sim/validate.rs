@@ -107,26 +107,12 @@ pub fn validate(
     };
     let get = |l: &str| results.iter().find(|(k, _)| k == l).map(|(_, r)| r);
     let mut rows = Vec::new();
-    if let Some(r) = get("steady 1250 100").and_then(|r| r.steady.as_ref()) {
-        rows.push(row(
-            "full-load torque at 1250 rpm [N m]",
-            1520.0,
-            r.net_torque_nm.min(r.torque_nm),
-            0.05 * 1520.0,
-            "calibrated",
-        ));
-        rows.push(row("full-load bsfc at 1250 rpm [g/kWh] (band 200–230)", 215.0, r.bsfc_g_kwh, 15.0, "calibrated"));
-        rows.push(row("full-load boost at 1250 rpm [bar abs] (1.6–1.7)", 1.65, r.boost_bar, 0.05, "calibrated"));
-        rows.push(row(
-            "full-load turbocharger speed at 1250 rpm [krpm] (40–45)",
-            42.5,
-            r.tc_speed_rpm / 1e3,
-            2.5,
-            "calibrated",
-        ));
-    }
-    if let Some(r) = get("steady 1500 100").and_then(|r| r.steady.as_ref()) {
-        rows.push(row("full-load power at 1500 rpm [kW]", 236.0, r.power_kw, 0.05 * 236.0, "calibrated"));
+    // The full-load rows are the calibration's own full-rack targets (value and σ from
+    // `calibrate::paper_targets`), read from the 100 % steady points at the same speed.
+    for t in super::calibrate::paper_targets().iter().filter(|t| t.load_pct > 100.0) {
+        if let Some(r) = get(&format!("steady {} 100", t.speed_rpm)).and_then(|r| r.steady.as_ref()) {
+            rows.push(row(t.name, t.value, t.quantity.read(r), t.sigma, "calibrated"));
+        }
     }
     if let Some(r) = get("10-50") {
         rows.push(row("10→50 % at 1180 rpm: final speed droop [rpm]", 25.0, droop_rpm(r), 5.0, "calibrated"));
