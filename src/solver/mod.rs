@@ -183,6 +183,23 @@ pub trait Driver {
     fn failure(&self, t: f64, y: &[f64], dy: &[f64], cause: String, non_finite: Option<usize>) -> SimError;
 }
 
+/// Step-size factor applied at every restart after a crank event or a stop time.
+///
+/// Why: diffsol keeps the last step size when the state is overwritten, but BDF restarts at
+/// order 1, whose error estimate for that step is much larger, and the state may have just
+/// changed (valve opening, injection start). With the old step, the first restarted step
+/// was rejected about 4.6 times per event. Measured on the 3 s default transient (BDF,
+/// rtol 1e-6; speed error against an rtol 1e-9 reference), wall time / rejected steps:
+/// factor 1.0: 2.88 s / 5795; 0.5: 2.64 s / 4715; 0.3: 2.64 s / 3924; 0.2: 2.73 s;
+/// 0.1: 2.78 s. 0.3 together with [`MIN_STEP_SHRINK`] 0.2: 2.57 s / 3187 rejected,
+/// speed error 3.8e-3 rpm (4.2e-3 before): about 10 % cheaper at the same accuracy.
+pub const RESTART_STEP_SCALE: f64 = 0.3;
+
+/// Smallest step-shrink factor the controller may apply after a rejected step (diffsol's
+/// `min_timestep_shrink`, default 0.5). A rejected step after an event usually needs far
+/// more than halving; 0.2 saves repeated rejections (measurement at [`RESTART_STEP_SCALE`]).
+pub const MIN_STEP_SHRINK: f64 = 0.2;
+
 /// Integrate from `(t0, y0)` until the driver says it is finished.
 ///
 /// `modes` is shared with the right-hand side (read) and the driver (written between steps).
@@ -248,6 +265,7 @@ pub fn integrate(
                 Err(e) => Err(driver.failure(t0, y0, &vec![0.0; n], format!("cannot build the problem: {e}"), None)),
                 Ok(mut $p) => {
                     $p.ode_options.max_number_timesteps = usize::MAX / 2;
+                    $p.ode_options.min_timestep_shrink = Some(MIN_STEP_SHRINK);
                     let r = match $make {
                         Ok(mut s) => drive(&mut s, engine, env, modes, driver, &mut stats, &non_finite),
                         Err(e) => Err(driver.failure(t0, y0, &vec![0.0; n], e.to_string(), None)),
@@ -434,7 +452,8 @@ fn observe_failed(failed: RefCell<Option<String>>) -> Option<String> {
 }
 
 /// Overwrite the solver's state (forces diffsol to restart consistently: BDF at order 1,
-/// root finder re-initialised) with `y` and its derivative `dy`.
+/// root finder re-initialised) with `y` and its derivative `dy`, and shrink the step by
+/// [`RESTART_STEP_SCALE`].
 fn set_state<'a, Eqn, S>(solver: &mut S, y: &[f64], dy: &[f64])
 where
     Eqn: OdeEquations<T = f64> + 'a,
@@ -444,4 +463,5 @@ where
     let ctx = st.y.context().clone();
     st.y.copy_from(&Eqn::V::from_slice(y, ctx.clone()));
     st.dy.copy_from(&Eqn::V::from_slice(dy, ctx));
+    *st.h *= RESTART_STEP_SCALE;
 }
