@@ -5,7 +5,6 @@
 use super::Simulation;
 use super::runner::RunResult;
 use crate::solver::Method;
-use rayon::prelude::*;
 use serde::Serialize;
 
 /// One run of a study.
@@ -20,6 +19,22 @@ pub struct StudyCase {
 }
 
 impl StudyCase {
+    /// Rough wall time of the case relative to BDF at rtol 1e-6, used only to order the
+    /// work queue of [`run_cases`] (results never depend on it). From the solver study of
+    /// the README (2 s of the default transient, one thread): BDF 1.63 s, TR-BDF2 2.07 s,
+    /// ESDIRK34 2.86 s, Tsit45 1.04 s, RK4 at 0.2 °CA 2.92 s; adaptive cost grows by about
+    /// 1.45× per decade of rtol (BDF 1e-4 → 1e-8: 1.65 → 7.18 s); fixed-step cost ∝ 1/step.
+    pub fn cost_estimate(&self) -> f64 {
+        let per_method = match self.method {
+            Method::Bdf => 1.0,
+            Method::TrBdf2 => 1.27,
+            Method::Esdirk34 => 1.75,
+            Method::Tsit45 => 0.64,
+            Method::Rk4Fixed => return 1.79 * 0.2 / self.step_deg.max(1e-6),
+        };
+        per_method * (1e-6 / self.rtol.max(1e-300)).powf(0.16)
+    }
+
     /// A short label, e.g. `bdf rtol 1e-6` or `rk4_fixed 0.2deg`.
     pub fn label(&self) -> String {
         if self.method == Method::Rk4Fixed {
@@ -131,10 +146,52 @@ pub fn run_cases(base: &Simulation, cases: &[StudyCase], threads: usize) -> Vec<
     if threads <= 1 {
         return sims.iter().map(Simulation::run).collect();
     }
-    match rayon::ThreadPoolBuilder::new().num_threads(threads).build() {
-        Ok(pool) => pool.install(|| sims.into_par_iter().map(|s| s.run()).collect()),
-        Err(_) => sims.iter().map(Simulation::run).collect(),
+    longest_first(sims, cases, threads)
+}
+
+/// Run `sims` on `threads` workers that take the next case from one shared queue, the cases
+/// queued by estimated cost, dearest first (longest-processing-time-first scheduling).
+///
+/// Why not `into_par_iter`: rayon splits an indexed list into halves and only splits a half
+/// again when it is stolen, so with a handful of runs of unequal cost one worker was left with
+/// the two dearest (measured: 5 solver-study runs of 1.0–2.9 s, 10.52 s serial, 7.60 s on two
+/// threads, ratio 0.72). Each result goes to its case's slot, so the output order, and every
+/// number in it, is that of the serial run.
+fn longest_first(sims: Vec<Simulation>, cases: &[StudyCase], threads: usize) -> Vec<RunResult> {
+    use std::sync::Mutex;
+    use std::sync::atomic::{AtomicUsize, Ordering};
+    let n = sims.len();
+    let mut order: Vec<usize> = (0..n).collect();
+    order.sort_by(|&a, &b| cases[b].cost_estimate().total_cmp(&cases[a].cost_estimate()));
+    // A simulation holds interior-mutable scratch counters (not Sync): each is moved out of
+    // its slot by the one worker that runs it.
+    let pending: Vec<Mutex<Option<Simulation>>> = sims.into_iter().map(|s| Mutex::new(Some(s))).collect();
+    let done: Vec<Mutex<Option<RunResult>>> = (0..n).map(|_| Mutex::new(None)).collect();
+    let next = AtomicUsize::new(0);
+    let take = |i: usize| pending[i].lock().unwrap_or_else(|p| p.into_inner()).take();
+    let work = || {
+        while let Some(&i) = order.get(next.fetch_add(1, Ordering::Relaxed)) {
+            if let Some(sim) = take(i) {
+                *done[i].lock().unwrap_or_else(|p| p.into_inner()) = Some(sim.run());
+            }
+        }
+    };
+    match rayon::ThreadPoolBuilder::new().num_threads(threads.min(n).max(1)).build() {
+        Ok(pool) => pool.scope(|s| {
+            for _ in 0..threads.min(n) {
+                s.spawn(|_| work());
+            }
+        }),
+        Err(_) => work(),
     }
+    // Every index is taken exactly once above, so every slot holds its run.
+    done.into_iter()
+        .zip(pending)
+        .filter_map(|(d, p)| {
+            let d = d.into_inner().unwrap_or_else(|e| e.into_inner());
+            d.or_else(|| p.into_inner().unwrap_or_else(|e| e.into_inner()).map(|s| s.run()))
+        })
+        .collect()
 }
 
 /// Table rows of runs against a reference run.
