@@ -27,9 +27,17 @@ struct Cli {
     command: Option<Command>,
 }
 
+/// The methods of `dieselsim study` by default: every method this build has.
+#[cfg(feature = "cvode")]
+const STUDY_METHODS: &str = "bdf,tr_bdf2,esdirk34,tsit45,rk4,cvode";
+/// The methods of `dieselsim study` by default: every method this build has.
+#[cfg(not(feature = "cvode"))]
+const STUDY_METHODS: &str = "bdf,tr_bdf2,esdirk34,tsit45,rk4";
+
 #[derive(clap::Args, Clone)]
 struct SolverArgs {
-    /// Integration method: bdf (default), tr_bdf2, esdirk34, tsit45, or rk4 (fixed crank-angle step, see --step-deg).
+    /// Integration method: bdf (default), tr_bdf2, esdirk34, tsit45, rk4 (fixed crank-angle step, see --step-deg), or
+    /// cvode (SUNDIALS CVODE with KLU; only in a build with `--features cvode`).
     #[arg(long, default_value = "bdf")]
     solver: String,
     /// Crank-angle step of the fixed-step rk4 scheme [°].
@@ -102,8 +110,9 @@ enum Command {
         /// Override the scenario's duration [s] (default 2 s to keep the study short).
         #[arg(long, default_value_t = 2.0)]
         duration_s: f64,
-        /// Methods, comma separated.
-        #[arg(long, default_value = "bdf,tr_bdf2,esdirk34,tsit45,rk4")]
+        /// Methods, comma separated (bdf, tr_bdf2, esdirk34, tsit45, rk4, and cvode in a build with the `cvode`
+        /// feature, where it is also in the default list).
+        #[arg(long, default_value = STUDY_METHODS)]
         methods: String,
         /// Threads for the independent runs.
         #[arg(long, default_value_t = 2)]
@@ -276,8 +285,11 @@ fn load_inputs(
 
 fn set_solver(o: &mut dieselsim::solver::SolverOptions, a: &SolverArgs) -> Result<(), String> {
     o.method = Method::from_name(&a.solver).ok_or_else(|| {
-        format!("--solver: \"{}\" is not a method: expected bdf, tr_bdf2, esdirk34, tsit45 or rk4", a.solver)
+        format!("--solver: \"{}\" is not a method: expected bdf, tr_bdf2, esdirk34, tsit45, rk4 or cvode", a.solver)
     })?;
+    if !o.method.available() {
+        return Err(format!("--solver {}: {}", a.solver, dieselsim::solver::CVODE_MISSING));
+    }
     if !(a.rtol > 0.0 && a.rtol < 1.0) {
         return Err(format!("--rtol: {} is out of range: expected 0 < rtol < 1", a.rtol));
     }
@@ -478,9 +490,15 @@ fn run(cli: Cli) -> Result<ExitCode, String> {
             let sim = Simulation::new(&m, &s, dir.as_deref()).map_err(|e| e.to_string())?;
             let mut ms = Vec::new();
             for name in methods.split(',') {
-                ms.push(Method::from_name(name.trim()).ok_or_else(|| {
-                    format!("--methods: \"{name}\" is not a method: expected bdf, tr_bdf2, esdirk34, tsit45 or rk4")
-                })?);
+                let m = Method::from_name(name.trim()).ok_or_else(|| {
+                    format!(
+                        "--methods: \"{name}\" is not a method: expected bdf, tr_bdf2, esdirk34, tsit45, rk4 or cvode"
+                    )
+                })?;
+                if !m.available() {
+                    return Err(format!("--methods {}: {}", name.trim(), dieselsim::solver::CVODE_MISSING));
+                }
+                ms.push(m);
             }
             let text = match kind.as_str() {
                 "tolerance" => dieselsim::sim::study::tolerance_study(&sim, &ms, threads, &out),

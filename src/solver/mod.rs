@@ -9,6 +9,8 @@
 
 pub mod closed_cycle;
 pub mod crank_angle;
+#[cfg(feature = "cvode")]
+pub mod cvode;
 pub mod fixed_step;
 
 use crate::engine::{Engine, Environment, Modes};
@@ -36,6 +38,10 @@ pub enum Method {
     Tsit45,
     /// Classical RK4 at a fixed crank-angle step (`SolverOptions::step_deg`), the legacy scheme.
     Rk4Fixed,
+    /// SUNDIALS CVODE (variable-order BDF) with the KLU sparse direct solver and a coloured
+    /// exact Jacobian. Needs the `cvode` cargo feature; without it, [`integrate`] returns an
+    /// error naming the feature (the variant exists so that the CLI can say so).
+    Cvode,
 }
 
 impl Method {
@@ -47,6 +53,7 @@ impl Method {
             "esdirk34" => Some(Self::Esdirk34),
             "tsit45" => Some(Self::Tsit45),
             "rk4" | "rk4_fixed" => Some(Self::Rk4Fixed),
+            "cvode" | "cvode_klu" => Some(Self::Cvode),
             _ => None,
         }
     }
@@ -58,9 +65,18 @@ impl Method {
             Self::Esdirk34 => "esdirk34",
             Self::Tsit45 => "tsit45",
             Self::Rk4Fixed => "rk4_fixed",
+            Self::Cvode => "cvode",
         }
     }
+    /// Whether this build can run the method (CVODE needs the `cvode` feature).
+    pub fn available(self) -> bool {
+        self != Self::Cvode || cfg!(feature = "cvode")
+    }
 }
+
+/// The error text for `--solver cvode` in a build without the `cvode` feature.
+pub const CVODE_MISSING: &str =
+    "dieselsim was built without the `cvode` feature; rebuild with `cargo build --release --features cvode`";
 
 /// Linear algebra of the implicit methods.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -212,6 +228,15 @@ pub fn integrate(
     opts: &SolverOptions,
     driver: &mut dyn Driver,
 ) -> (SolverStats, Result<(), SimError>) {
+    if opts.method == Method::Cvode {
+        #[cfg(feature = "cvode")]
+        return cvode::integrate_cvode(engine, env, modes, t0, y0, opts, driver);
+        #[cfg(not(feature = "cvode"))]
+        {
+            let stats = SolverStats { method: "cvode".into(), rtol: opts.rtol, atol: opts.atol, ..Default::default() };
+            return (stats, Err(driver.failure(t0, y0, &vec![0.0; y0.len()], CVODE_MISSING.into(), None)));
+        }
+    }
     if opts.independent == Independent::CrankAngle {
         return crank_angle::integrate_crank_angle(engine, env, modes, t0, y0, opts, driver);
     }
@@ -312,6 +337,7 @@ pub fn integrate(
             *modes.borrow_mut() = saved.clone();
             p.tsit45()
         }),
+        (Method::Cvode, _) => unreachable!("CVODE is dispatched before diffsol's methods"),
     };
     if sparse {
         stats.method.push_str("_sparse");
