@@ -48,11 +48,12 @@ fn benches(c: &mut Criterion) {
     c.bench_function("engine_cycle_1250rpm_full_load", |b| b.iter(|| black_box(one.steady_only().steady_cycles.len())));
 }
 
-/// Two engine cycles at 1250 rpm full load with every method (rtol 1e-6; RK4 at 0.2 °CA).
+/// Two engine cycles at 1250 rpm full load with every method of this build (rtol 1e-6; RK4 at
+/// 0.2 °CA; CVODE with `--features cvode`).
 fn methods(c: &mut Criterion) {
     use dieselsim::solver::{LinearAlgebra, Method};
     let mut g = c.benchmark_group("two_cycles_1250rpm_full_load");
-    let cases = [
+    let mut cases = vec![
         ("bdf_sparse", Method::Bdf, LinearAlgebra::Sparse),
         ("bdf_dense", Method::Bdf, LinearAlgebra::Dense),
         ("tr_bdf2_sparse", Method::TrBdf2, LinearAlgebra::Sparse),
@@ -60,6 +61,10 @@ fn methods(c: &mut Criterion) {
         ("tsit45", Method::Tsit45, LinearAlgebra::Sparse),
         ("rk4_fixed_0.2deg", Method::Rk4Fixed, LinearAlgebra::Sparse),
     ];
+    // SUNDIALS CVODE + KLU (its own sparse solver; `linear_algebra` does not apply).
+    if Method::Cvode.available() {
+        cases.push(("cvode_klu", Method::Cvode, LinearAlgebra::Sparse));
+    }
     for (name, method, la) in cases {
         let mut sim = simulation(1250.0, 100.0);
         sim.solver.method = method;

@@ -30,6 +30,7 @@ impl StudyCase {
             Method::TrBdf2 => 1.27,
             Method::Esdirk34 => 1.75,
             Method::Tsit45 => 0.64,
+            Method::Cvode => 1.0,
             Method::Rk4Fixed => return 1.79 * 0.2 / self.step_deg.max(1e-6),
         };
         per_method * (1e-6 / self.rtol.max(1e-300)).powf(0.16)
@@ -110,6 +111,12 @@ pub struct StudyRow {
     pub rhs_evals: usize,
     /// J·v products.
     pub jac_v_evals: usize,
+    /// Rejected steps (error-test failures).
+    pub rejected_steps: usize,
+    /// Jacobian evaluations.
+    pub jacobian_evals: usize,
+    /// LU factorisations (linear-solver setups).
+    pub lu_factorizations: usize,
     /// Events handled.
     pub events: usize,
     /// Transient events (for the missed/duplicated check against the reference).
@@ -206,6 +213,9 @@ pub fn rows(cases: &[StudyCase], runs: &[RunResult], reference: &RunResult) -> V
             steps: r.stats.steps,
             rhs_evals: r.stats.rhs_evals,
             jac_v_evals: r.stats.jac_v_evals,
+            rejected_steps: r.stats.rejected_steps,
+            jacobian_evals: r.stats.jacobian_evals,
+            lu_factorizations: r.stats.lu_factorizations,
             events: r.stats.events,
             transient_events: r.transient_events,
             wall_time_s: r.stats.wall_time_s,
@@ -217,12 +227,12 @@ pub fn rows(cases: &[StudyCase], runs: &[RunResult], reference: &RunResult) -> V
 /// CSV of study rows.
 pub fn rows_csv(rows: &[StudyRow]) -> String {
     let mut s = String::from(
-        "label,method,rtol,step_deg,err_speed_rpm,err_boost_bar,err_tc_speed_rpm,err_pmax_bar,err_imep_bar,err_final_droop_rpm,err_p_cyl_bar,err_event_deg,cycles,steps,rhs_evals,jac_v_evals,events,transient_events,wall_time_s,error\n",
+        "label,method,rtol,step_deg,err_speed_rpm,err_boost_bar,err_tc_speed_rpm,err_pmax_bar,err_imep_bar,err_final_droop_rpm,err_p_cyl_bar,err_event_deg,cycles,steps,rejected_steps,rhs_evals,jac_v_evals,jacobian_evals,lu_factorizations,events,transient_events,wall_time_s,error\n",
     );
     for r in rows {
         let e = &r.errors;
         s.push_str(&format!(
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
             r.label,
             r.case.method.name(),
             r.case.rtol,
@@ -237,8 +247,11 @@ pub fn rows_csv(rows: &[StudyRow]) -> String {
             e.event_deg,
             e.cycles,
             r.steps,
+            r.rejected_steps,
             r.rhs_evals,
             r.jac_v_evals,
+            r.jacobian_evals,
+            r.lu_factorizations,
             r.events,
             r.transient_events,
             r.wall_time_s,

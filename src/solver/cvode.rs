@@ -212,8 +212,9 @@ impl Callbacks<'_> {
             }
             self.jac_v(t, x, &v, &mut jv);
             for j in (0..p.n).filter(|&j| p.colour[j] == c) {
-                for k in p.col_ptr[j]..p.col_ptr[j + 1] {
-                    data[k] = jv[p.row_idx[k]];
+                let span = p.col_ptr[j]..p.col_ptr[j + 1];
+                for (d, &r) in data[span.clone()].iter_mut().zip(&p.row_idx[span]) {
+                    *d = jv[r];
                 }
             }
         }
@@ -696,7 +697,7 @@ mod tests {
     #[test]
     fn colouring_separates_columns_that_share_a_row() {
         // Tridiagonal 7×7: three colours, j mod 3.
-        let n = 7;
+        let n: usize = 7;
         let cols: Vec<Vec<usize>> = (0..n).map(|j| (j.saturating_sub(1)..(j + 2).min(n)).collect()).collect();
         let p = ColouredPattern::from_columns(cols);
         assert_eq!(p.n_colours, 3);
@@ -731,9 +732,9 @@ mod tests {
             if i == j || (i + 2) % n == j || (i * 3 + 1) % n == j { (1 + i + 10 * j) as f64 } else { 0.0 }
         };
         let mul = |v: &[f64], out: &mut [f64]| {
-            for i in 0..n {
+            for (i, o) in out.iter_mut().enumerate() {
                 // Structural zeros are skipped, as AD skips what does not depend on x_j.
-                out[i] = (0..n).filter(|&j| a(i, j) != 0.0).map(|j| a(i, j) * v[j]).sum();
+                *o = (0..n).filter(|&j| a(i, j) != 0.0).map(|j| a(i, j) * v[j]).sum();
             }
         };
         let p = ColouredPattern::from_columns(probe_columns(n, mul));
@@ -741,19 +742,21 @@ mod tests {
         let mut data = vec![0.0; p.nnz()];
         let (mut v, mut jv) = (vec![0.0; n], vec![0.0; n]);
         for c in 0..p.n_colours {
-            for j in 0..n {
-                v[j] = if p.colour[j] == c { 1.0 } else { 0.0 };
+            for (vj, &cj) in v.iter_mut().zip(&p.colour) {
+                *vj = if cj == c { 1.0 } else { 0.0 };
             }
             mul(&v, &mut jv);
             for j in (0..n).filter(|&j| p.colour[j] == c) {
-                for k in p.col_ptr[j]..p.col_ptr[j + 1] {
-                    data[k] = jv[p.row_idx[k]];
+                let span = p.col_ptr[j]..p.col_ptr[j + 1];
+                for (d, &r) in data[span.clone()].iter_mut().zip(&p.row_idx[span]) {
+                    *d = jv[r];
                 }
             }
         }
         for j in 0..n {
-            for k in p.col_ptr[j]..p.col_ptr[j + 1] {
-                assert_eq!(data[k], a(p.row_idx[k], j));
+            let span = p.col_ptr[j]..p.col_ptr[j + 1];
+            for (&d, &r) in data[span.clone()].iter().zip(&p.row_idx[span]) {
+                assert_eq!(d, a(r, j));
             }
             // Every structural non-zero is in the pattern.
             for i in 0..n {
