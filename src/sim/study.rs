@@ -22,7 +22,8 @@ impl StudyCase {
     /// Rough wall time of the case relative to BDF at rtol 1e-6, used only to order the
     /// work queue of [`run_cases`] (results never depend on it). From the solver study of
     /// the README (2 s of the default transient, one thread): BDF 1.63 s, TR-BDF2 2.07 s,
-    /// ESDIRK34 2.86 s, Tsit45 1.04 s, RK4 at 0.2 °CA 2.92 s; adaptive cost grows by about
+    /// ESDIRK34 2.86 s, Tsit45 1.04 s, RK4 at 0.2 °CA 2.92 s; CVODE 1.4× BDF (1.62 s against
+    /// 1.18 s at rtol 1e-6, serial, one run); adaptive cost grows by about
     /// 1.45× per decade of rtol (BDF 1e-4 → 1e-8: 1.65 → 7.18 s); fixed-step cost ∝ 1/step.
     pub fn cost_estimate(&self) -> f64 {
         let per_method = match self.method {
@@ -30,7 +31,7 @@ impl StudyCase {
             Method::TrBdf2 => 1.27,
             Method::Esdirk34 => 1.75,
             Method::Tsit45 => 0.64,
-            Method::Cvode => 1.0,
+            Method::Cvode => 1.4,
             Method::Rk4Fixed => return 1.79 * 0.2 / self.step_deg.max(1e-6),
         };
         per_method * (1e-6 / self.rtol.max(1e-300)).powf(0.16)
@@ -306,9 +307,12 @@ pub fn from_reference_start(base: &Simulation, reference: &RunResult) -> Simulat
     s
 }
 
-/// Whether the speed error falls (or stays below `floor`) as the tolerance tightens.
+/// Whether the speed error falls (or stays below `floor`) as the tolerance tightens, over the
+/// runs of `method` that finished (a failed run has no error to compare: its errors cover only
+/// the cycles it finished, so it is reported as a failure, not as a point of the curve).
 pub fn monotone(rows: &[StudyRow], method: Method, floor: f64) -> bool {
-    let errs: Vec<f64> = rows.iter().filter(|r| r.case.method == method).map(|r| r.errors.speed_rpm).collect();
+    let errs: Vec<f64> =
+        rows.iter().filter(|r| r.case.method == method && r.error.is_none()).map(|r| r.errors.speed_rpm).collect();
     errs.windows(2).all(|w| w[1] <= w[0] || w[1] <= floor)
 }
 
@@ -567,4 +571,49 @@ pub fn scaling_study(
     let j = serde_json::json!({ "rows": rows_out, "per_cylinder_cost_ratio_16_over_6_sparse": ratio });
     std::fs::write(&p, serde_json::to_string_pretty(&j).unwrap_or_default()).map_err(|e| io(&p, e))?;
     Ok(text)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn row(method: Method, rtol: f64, speed_err: f64, failed: bool) -> StudyRow {
+        let case = StudyCase { method, rtol, step_deg: 0.0 };
+        StudyRow {
+            label: case.label(),
+            case,
+            errors: ChannelErrors { speed_rpm: speed_err, ..Default::default() },
+            steps: 0,
+            rhs_evals: 0,
+            jac_v_evals: 0,
+            rejected_steps: 0,
+            jacobian_evals: 0,
+            lu_factorizations: 0,
+            events: 0,
+            transient_events: 0,
+            wall_time_s: 0.0,
+            error: failed.then(|| "failed".to_string()),
+        }
+    }
+
+    #[test]
+    fn monotonicity_skips_failed_runs_and_flags_a_rise_above_the_floor() {
+        // A run that failed after a few cycles has a small (partial) error: not a point.
+        let m = Method::Tsit45;
+        let mut t = vec![row(m, 1e-3, 0.0, true), row(m, 1e-4, 1e-1, false), row(m, 1e-5, 1e-2, false)];
+        assert!(monotone(&t, m, 1e-6));
+        // A rise above the floor is not monotone; below the floor it is noise.
+        t.push(row(m, 1e-6, 2e-2, false));
+        assert!(!monotone(&t, m, 1e-6));
+        assert!(monotone(&t, m, 3e-2));
+    }
+
+    #[test]
+    fn cost_estimate_orders_cases_by_method_tolerance_and_step() {
+        let c = |method, rtol, step_deg| StudyCase { method, rtol, step_deg }.cost_estimate();
+        assert!(c(Method::Bdf, 1e-9, 0.0) > c(Method::Bdf, 1e-6, 0.0));
+        assert!(c(Method::Esdirk34, 1e-6, 0.0) > c(Method::Tsit45, 1e-6, 0.0));
+        assert!(c(Method::Rk4Fixed, 0.0, 0.02) > c(Method::Rk4Fixed, 0.0, 0.2));
+        assert!(c(Method::Rk4Fixed, 0.0, 0.0).is_finite());
+    }
 }
