@@ -2,9 +2,9 @@
 //! channel, from a second run at a 10× tighter tolerance. If the error were proportional to
 //! rtol, err(R) ≈ |y(R) − y(R/10)|·10/9; but below rtol ≈ 1e-7 the measured convergence of
 //! per-cycle outputs is irregular (the per-cycle speed error was 2.8e-5 rpm at 1e-8 and
-//! 2.3e-5 rpm at 1e-9 against 1e-11), so the estimate reported is ten times the difference
-//! plus a round-off floor (1e-12 of the value); the tests check it bounds the distance to a
-//! run 1000× tighter.
+//! 2.3e-5 rpm at 1e-9 against 1e-11), so the estimate reported is ten times the largest
+//! difference over the neighbouring cycles ([`WINDOW_CYCLES`]) plus a round-off floor (1e-12
+//! of the value); the tests check it bounds the distance to a run 1000× tighter.
 
 use super::Simulation;
 use super::recorder::CycleRecord;
@@ -50,21 +50,54 @@ pub struct Reference {
     pub max_estimate: CycleEstimate,
 }
 
-fn est(a: f64, b: f64) -> f64 {
-    SAFETY * (a - b).abs() + 1e-12 * a.abs()
+/// Half-width of the cycle window over which the estimate takes the largest difference.
+///
+/// Why: the per-cycle difference of two tolerances can cross zero where the true error does
+/// not (measured, 1 s of the default transient against rtol 1e-11: cycle 1's speed error was
+/// −1.46e-5 rpm at rtol 1e-7 and −1.51e-5 rpm at 1e-8, a difference of 5e-7, so ten times the
+/// difference, 5e-6, was below the true error). The global error varies smoothly from cycle to
+/// cycle, so the envelope of the differences over the neighbouring cycles is the estimate.
+pub const WINDOW_CYCLES: usize = 2;
+
+fn raw(a: f64, b: f64) -> f64 {
+    (a - b).abs()
 }
 
-/// Per-cycle error estimates of `a` from the tighter run `b`.
+/// `SAFETY` × the largest of `d` over the cycles within [`WINDOW_CYCLES`] of each cycle, plus
+/// a round-off floor of 1e-12 of the value.
+fn envelope(d: &[f64], values: &[f64]) -> Vec<f64> {
+    (0..d.len())
+        .map(|k| {
+            let lo = k.saturating_sub(WINDOW_CYCLES);
+            let hi = (k + WINDOW_CYCLES + 1).min(d.len());
+            SAFETY * d[lo..hi].iter().fold(0.0_f64, |m, &x| m.max(x)) + 1e-12 * values[k].abs()
+        })
+        .collect()
+}
+
+/// Per-cycle error estimates of `a` from the tighter run `b`: per channel, [`SAFETY`] times
+/// the largest difference within [`WINDOW_CYCLES`] cycles.
 pub fn estimate(a: &[CycleRecord], b: &[CycleRecord]) -> Vec<CycleEstimate> {
-    a.iter()
-        .zip(b)
-        .map(|(x, y)| CycleEstimate {
-            cycle: x.cycle,
-            speed_rpm: est(x.speed_rpm, y.speed_rpm),
-            boost_bar: est(x.boost_bar, y.boost_bar),
-            tc_speed_rpm: est(x.tc_speed_rpm, y.tc_speed_rpm),
-            imep_bar: est(x.imep_bar, y.imep_bar),
-            pmax_bar: x.pmax_bar.iter().zip(&y.pmax_bar).map(|(p, q)| est(*p, *q)).collect(),
+    let n = a.len().min(b.len());
+    let channel = |f: &dyn Fn(&CycleRecord) -> f64| -> Vec<f64> {
+        let d: Vec<f64> = (0..n).map(|k| raw(f(&a[k]), f(&b[k]))).collect();
+        let v: Vec<f64> = (0..n).map(|k| f(&a[k])).collect();
+        envelope(&d, &v)
+    };
+    let speed = channel(&|c| c.speed_rpm);
+    let boost = channel(&|c| c.boost_bar);
+    let tc = channel(&|c| c.tc_speed_rpm);
+    let imep = channel(&|c| c.imep_bar);
+    let n_cyl = a.first().map_or(0, |c| c.pmax_bar.len());
+    let pmax: Vec<Vec<f64>> = (0..n_cyl).map(|j| channel(&|c| c.pmax_bar.get(j).copied().unwrap_or(0.0))).collect();
+    (0..n)
+        .map(|k| CycleEstimate {
+            cycle: a[k].cycle,
+            speed_rpm: speed[k],
+            boost_bar: boost[k],
+            tc_speed_rpm: tc[k],
+            imep_bar: imep[k],
+            pmax_bar: pmax.iter().map(|p| p[k]).collect(),
         })
         .collect()
 }
@@ -132,4 +165,22 @@ pub fn write(dir: &Path, sim: &Simulation, r: &Reference) -> Result<(), SimError
     std::fs::write(&p, serde_json::to_string_pretty(&j).unwrap_or_default())
         .map_err(|e| SimError::Io { path: p.display().to_string(), source: e })?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn envelope_covers_a_zero_crossing_of_the_difference() {
+        // Differences 3e-5, 5e-7 (a crossing), 1e-7, 2e-5: cycle 1 takes the window's largest.
+        let d = [3e-5, 5e-7, 1e-7, 2e-5, 1e-9, 1e-9, 1e-9];
+        let e = envelope(&d, &[0.0; 7]);
+        assert!((e[1] - SAFETY * 3e-5).abs() < 1e-18);
+        assert!((e[2] - SAFETY * 3e-5).abs() < 1e-18);
+        assert!((e[5] - SAFETY * 2e-5).abs() < 1e-18, "cycle 5 sees cycle 3");
+        assert!((e[6] - SAFETY * 1e-9).abs() < 1e-18, "cycle 6 is beyond the window of cycle 3");
+        // The round-off floor.
+        assert!((envelope(&[0.0], &[1000.0])[0] - 1e-9).abs() < 1e-20);
+    }
 }
