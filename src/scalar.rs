@@ -39,10 +39,13 @@ pub fn smooth_min<S: Scalar>(a: S, b: S, eps: f64) -> S {
 /// Hermite smooth step: 0 for x ≤ 0, 3x²−2x³ on (0, 1), 1 for x ≥ 1 (C¹).
 #[inline]
 pub fn smoothstep<S: Scalar>(x: S) -> S {
+    // `x * 0.0 + c` rather than the constant c: the same value and derivative (0), but a NaN
+    // tangent still passes, so the sparsity probe (solver::sparsity) sees the dependence on x
+    // while the step is saturated (+ 0.0 turns the −0.0 of a negative x into +0.0).
     if x.re() <= 0.0 {
-        S::zero()
+        x * 0.0 + 0.0
     } else if x.re() >= 1.0 {
-        S::one()
+        x * 0.0 + 1.0
     } else {
         x * x * (-x * 2.0 + 3.0)
     }

@@ -54,10 +54,10 @@ fn cvode_converges_to_the_diffsol_reference_and_locates_every_event_once() {
         // The same statistics as the diffsol methods, all filled in.
         assert!(r.steps > 0 && r.rhs_evals > r.steps && r.jacobian_evals > 0 && r.lu_factorizations > 0, "{}", r.label);
         assert!(run.stats.nonlinear_iterations >= r.steps, "{}", r.label);
-        // Mass and energy are integrated states: their balance closes to the tolerance.
-        let bound = 10.0 * r.case.rtol;
-        assert!(run.mass_rel_error.abs() < bound, "{}: mass {:e}", r.label, run.mass_rel_error);
-        assert!(run.energy_rel_error < bound, "{}: energy {:e}", r.label, run.energy_rel_error);
+        // The balances are linear invariants of the equations, which BDF keeps to round-off
+        // when the Newton matrix is the Jacobian (measured ≤ 3e-14 at every rtol).
+        assert!(run.mass_rel_error.abs() < 1e-10, "{}: mass {:e}", r.label, run.mass_rel_error);
+        assert!(run.energy_rel_error < 1e-10, "{}: energy {:e}", r.label, run.energy_rel_error);
     }
     assert!(monotone(&table, Method::Cvode, 1e-6), "CVODE error not monotone in rtol");
     // At rtol 1e-7 CVODE agrees with diffsol's rtol 1e-10 run to well inside the issue's

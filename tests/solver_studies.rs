@@ -9,6 +9,7 @@ use dieselsim::sim::reference::reference;
 use dieselsim::sim::study::{StudyCase, compare, monotone, rows, run_cases};
 use dieselsim::sim::{Simulation, output};
 use dieselsim::solver::Method;
+use dieselsim::solver::sparsity::probe_jac_v;
 
 fn short(duration_s: f64) -> Simulation {
     let m = config::load_model(&common::repo_file("models/mwm_tbrhs518s.json")).expect("model");
@@ -81,4 +82,41 @@ fn bdf_error_falls_monotonically_with_rtol_and_rk4_with_the_step() {
         assert_eq!(output::cycles_csv(&sim, a), output::cycles_csv(&sim, b));
         assert_eq!(compare(a, b).speed_rpm, 0.0);
     }
+}
+
+/// The sparsity pattern as the solvers probe it (`solver::sparsity`), as (row, column) pairs.
+fn probed_pattern(sim: &Simulation, modes: &dieselsim::engine::Modes, t: f64, y: &[f64]) -> Vec<(usize, usize)> {
+    let n = y.len();
+    let (mut v, mut out, mut pattern) = (vec![0.0; n], vec![0.0; n], Vec::new());
+    for j in 0..n {
+        v[j] = f64::NAN;
+        probe_jac_v(&sim.engine, &sim.env, modes, t, y, &v, &mut out);
+        v[j] = 0.0;
+        pattern.extend(out.iter().enumerate().filter(|(_, o)| o.is_nan()).map(|(i, _)| (i, j)));
+    }
+    pattern
+}
+
+#[test]
+fn jacobian_pattern_does_not_depend_on_the_probe_state_and_saved_starts_conserve() {
+    // Probed at the steady search's first guess and at the transient's start (a cycle
+    // boundary with other valves, flows and ignition states), the pattern must be the same:
+    // with one-point probing the two differed by 57 entries, and runs from a saved start
+    // closed mass and energy only to the tolerance.
+    let mut sim = short(0.4);
+    let first = run_cases(&sim, &[StudyCase { method: Method::Bdf, rtol: 1e-6, step_deg: 0.0 }], 1).remove(0);
+    let st = first.start.clone().expect("start state");
+    let mut all_on = st.modes.clone();
+    all_on.all_on();
+    let at_guess = probed_pattern(&sim, &all_on, 0.0, &sim.initial_guess());
+    let at_start = probed_pattern(&sim, &all_on, st.t, &st.y);
+    println!("pattern: {} entries at the first guess, {} at the start", at_guess.len(), at_start.len());
+    assert_eq!(at_guess, at_start);
+    // A loose run from the saved start closes its balances to round-off, as the Newton
+    // matrix is the Jacobian.
+    sim.start = Some(st);
+    let r = run_cases(&sim, &[StudyCase { method: Method::Bdf, rtol: 1e-4, step_deg: 0.0 }], 1).remove(0);
+    assert!(r.error.is_none(), "{:?}", r.error);
+    println!("from the saved start at rtol 1e-4: mass {:.1e}, energy {:.1e}", r.mass_rel_error, r.energy_rel_error);
+    assert!(r.mass_rel_error.abs() < 1e-10 && r.energy_rel_error < 1e-10);
 }

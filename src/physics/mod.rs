@@ -20,7 +20,7 @@ pub mod orifice;
 pub mod smoke;
 pub mod valves;
 
-use crate::scalar::{Scalar, c};
+use crate::scalar::Scalar;
 
 /// Below this positive value [`pow_pos`] switches to a linear fade to zero, so that
 /// `x^(n−3)` inside num-dual's `powf` can neither overflow nor multiply `inf · 0`.
@@ -41,13 +41,15 @@ const POW_TINY: f64 = 1e-30;
 #[inline]
 pub fn soft_floor<S: Scalar>(x: S, lo: f64, w: f64) -> S {
     let xr = x.re();
+    // `x * 0.0 + lo` rather than a constant: the same value and a zero derivative, but a NaN
+    // tangent still passes, so the sparsity probe sees the dependence on x on this side too.
     if w <= 0.0 {
-        return if xr >= lo { x } else { c(lo) };
+        return if xr >= lo { x } else { x * 0.0 + lo };
     }
     if xr >= lo + w {
         x
     } else if xr <= lo - w {
-        c(lo)
+        x * 0.0 + lo
     } else {
         let d = x - lo + w;
         d * d * (0.25 / w) + lo

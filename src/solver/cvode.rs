@@ -569,7 +569,9 @@ pub fn integrate_cvode(
     // The pattern, probed once with every mode on so every coupling is in it.
     let saved = modes.borrow().clone();
     modes.borrow_mut().all_on();
-    let cols = probe_columns(n, |v, out| cb.jac_v(t0, y0, v, out));
+    let cols = probe_columns(n, |v, out| {
+        super::sparsity::probe_jac_v(engine, env, &modes.borrow(), t0, y0, v, out);
+    });
     *modes.borrow_mut() = saved;
     cb.pattern = ColouredPattern::from_columns(cols);
     let result = match Cvode::new(&cb, t0, y0, opts.rtol, &atol) {

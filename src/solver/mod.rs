@@ -12,6 +12,7 @@ pub mod crank_angle;
 #[cfg(feature = "cvode")]
 pub mod cvode;
 pub mod fixed_step;
+pub mod sparsity;
 
 use crate::engine::{Engine, Environment, Modes};
 use crate::error::SimError;
@@ -257,6 +258,13 @@ pub fn integrate(
         }
     };
     let jac_v = |x: &[f64], _p: &[f64], t: f64, v: &[f64], y: &mut [f64]| {
+        let m = modes.borrow();
+        if m.probe_valves_open {
+            // Only while the builder probes the sparsity pattern (see `sparsity`).
+            sparsity::probe_jac_v(engine, env, &m, t, x, v, y);
+            return;
+        }
+        drop(m);
         let (mut xd, mut yd) = (bufx.borrow_mut(), bufy.borrow_mut());
         for i in 0..x.len() {
             xd[i] = Dual64::new(x[i], v[i]);
@@ -305,7 +313,8 @@ pub fn integrate(
         }};
     }
     // The sparse Jacobian pattern is probed once, at build time, by feeding NaN through
-    // jac_v: switch every mode on for that probe so every coupling is in the pattern.
+    // jac_v: switch every mode on for that probe so every coupling is in the pattern, and
+    // probe at several states (`sparsity::probe_jac_v`) so every branch is.
     let sparse = opts.linear_algebra == LinearAlgebra::Sparse;
     let saved = modes.borrow().clone();
     if sparse {
