@@ -316,6 +316,51 @@ pub fn monotone(rows: &[StudyRow], method: Method, floor: f64) -> bool {
     errs.windows(2).all(|w| w[1] <= w[0] || w[1] <= floor)
 }
 
+/// The matched-accuracy bar: per-cycle speed within 0.1 rpm and per-cylinder max
+/// pressure within 0.1 bar of the reference.
+pub const MATCHED_SPEED_RPM: f64 = 0.1;
+/// See [`MATCHED_SPEED_RPM`].
+pub const MATCHED_PMAX_BAR: f64 = 0.1;
+
+/// Per method, the cheapest finished run (by wall time) whose speed and pmax errors are within
+/// [`MATCHED_SPEED_RPM`] and [`MATCHED_PMAX_BAR`], in the order the methods first appear; a
+/// method with no such run is left out.
+pub fn cheapest_at_matched_accuracy(rows: &[StudyRow]) -> Vec<&StudyRow> {
+    let mut best: Vec<&StudyRow> = Vec::new();
+    let ok = |r: &StudyRow| {
+        r.error.is_none() && r.errors.speed_rpm <= MATCHED_SPEED_RPM && r.errors.pmax_bar <= MATCHED_PMAX_BAR
+    };
+    for r in rows.iter().filter(|r| ok(r)) {
+        match best.iter_mut().find(|b| b.case.method == r.case.method) {
+            Some(b) if r.wall_time_s < b.wall_time_s => *b = r,
+            Some(_) => {}
+            None => best.push(r),
+        }
+    }
+    best
+}
+
+/// Text and JSON of [`cheapest_at_matched_accuracy`]: each method's run and its wall time
+/// relative to the fixed-step scheme's (below 1 = cheaper than the fixed step).
+fn matched_summary(rows: &[StudyRow]) -> (String, serde_json::Value) {
+    let best = cheapest_at_matched_accuracy(rows);
+    let fixed = best.iter().find(|r| r.case.method == Method::Rk4Fixed).map(|r| r.wall_time_s);
+    let mut text =
+        format!("matched accuracy ({MATCHED_SPEED_RPM} rpm, {MATCHED_PMAX_BAR} bar), cheapest run per method:\n");
+    let mut json = Vec::new();
+    for r in &best {
+        let ratio = fixed.map(|f| r.wall_time_s / f);
+        text.push_str(&format!(
+            "  {:<22} {:>8.3} s{}\n",
+            r.label,
+            r.wall_time_s,
+            ratio.map(|q| format!("  ({q:.2}x the fixed step)")).unwrap_or_default()
+        ));
+        json.push(serde_json::json!({ "method": r.case.method.name(), "label": r.label, "wall_time_s": r.wall_time_s, "wall_over_fixed_step": ratio }));
+    }
+    (text, serde_json::Value::Array(json))
+}
+
 /// `dieselsim study tolerance`: every method over [`STUDY_RTOLS`] (the fixed-step scheme
 /// over [`STUDY_STEPS_DEG`]) against a BDF run at [`REFERENCE_RTOL`]; writes `study.csv` and
 /// `study.json` into `out` and returns a printable table.
@@ -357,10 +402,12 @@ pub fn tolerance_study(
             );
         }
     }
+    let (matched_text, matched_json) = matched_summary(&table);
     std::fs::create_dir_all(out).map_err(|e| io(out, e))?;
     let p = out.join("study.csv");
     std::fs::write(&p, rows_csv(&table)).map_err(|e| io(&p, e))?;
     let json = serde_json::json!({
+        "matched_accuracy": matched_json,
         "reference": { "method": "bdf", "rtol": REFERENCE_RTOL, "steps": reference.stats.steps, "wall_time_s": reference.stats.wall_time_s, "estimated_own_speed_error_rpm": floor, "transient_events": reference.transient_events },
         "threads": threads,
         "study_wall_time_s": t0.elapsed().as_secs_f64(),
@@ -395,6 +442,7 @@ pub fn tolerance_study(
         reference.transient_events,
         serde_json::Value::Object(props)
     ));
+    text.push_str(&matched_text);
     Ok(text)
 }
 
@@ -606,6 +654,30 @@ mod tests {
         t.push(row(m, 1e-6, 2e-2, false));
         assert!(!monotone(&t, m, 1e-6));
         assert!(monotone(&t, m, 3e-2));
+    }
+
+    #[test]
+    fn matched_accuracy_takes_the_cheapest_finished_run_within_both_bars() {
+        let mut rows = vec![
+            row(Method::Bdf, 1e-4, 0.2, false), // speed error above the bar
+            row(Method::Bdf, 1e-5, 0.01, false),
+            row(Method::Bdf, 1e-6, 0.001, false),
+            row(Method::Tsit45, 1e-3, 0.0, true), // failed: no error to trust
+            row(Method::Rk4Fixed, 0.0, 0.02, false),
+        ];
+        for (r, w) in rows.iter_mut().zip([0.5, 1.0, 1.3, 0.01, 0.7]) {
+            r.wall_time_s = w;
+        }
+        rows[2].errors.pmax_bar = 0.05;
+        let best = cheapest_at_matched_accuracy(&rows);
+        let labels: Vec<&str> = best.iter().map(|r| r.label.as_str()).collect();
+        assert_eq!(labels, [rows[1].label.as_str(), rows[4].label.as_str()]);
+        // A pmax error above the bar disqualifies a run too.
+        rows[1].errors.pmax_bar = 0.2;
+        assert_eq!(cheapest_at_matched_accuracy(&rows)[0].label, rows[2].label);
+        let (text, json) = matched_summary(&rows);
+        assert!(text.contains("1.86x the fixed step"), "{text}");
+        assert_eq!(json.as_array().map(Vec::len), Some(2));
     }
 
     #[test]
