@@ -283,13 +283,19 @@ fn load_inputs(
     Ok((m, s, dir))
 }
 
-fn set_solver(o: &mut dieselsim::solver::SolverOptions, a: &SolverArgs) -> Result<(), String> {
-    o.method = Method::from_name(&a.solver).ok_or_else(|| {
-        format!("--solver: \"{}\" is not a method: expected bdf, tr_bdf2, esdirk34, tsit45, rk4 or cvode", a.solver)
+/// A method named on the command line by `flag`, which this build can run.
+fn parse_method(flag: &str, name: &str) -> Result<Method, String> {
+    let m = Method::from_name(name).ok_or_else(|| {
+        format!("{flag}: \"{name}\" is not a method: expected bdf, tr_bdf2, esdirk34, tsit45, rk4 or cvode")
     })?;
-    if !o.method.available() {
-        return Err(format!("--solver {}: {}", a.solver, dieselsim::solver::CVODE_MISSING));
+    if !m.available() {
+        return Err(format!("{flag} {name}: {}", dieselsim::solver::CVODE_MISSING));
     }
+    Ok(m)
+}
+
+fn set_solver(o: &mut dieselsim::solver::SolverOptions, a: &SolverArgs) -> Result<(), String> {
+    o.method = parse_method("--solver", &a.solver)?;
     if !(a.rtol > 0.0 && a.rtol < 1.0) {
         return Err(format!("--rtol: {} is out of range: expected 0 < rtol < 1", a.rtol));
     }
@@ -490,15 +496,7 @@ fn run(cli: Cli) -> Result<ExitCode, String> {
             let sim = Simulation::new(&m, &s, dir.as_deref()).map_err(|e| e.to_string())?;
             let mut ms = Vec::new();
             for name in methods.split(',') {
-                let m = Method::from_name(name.trim()).ok_or_else(|| {
-                    format!(
-                        "--methods: \"{name}\" is not a method: expected bdf, tr_bdf2, esdirk34, tsit45, rk4 or cvode"
-                    )
-                })?;
-                if !m.available() {
-                    return Err(format!("--methods {}: {}", name.trim(), dieselsim::solver::CVODE_MISSING));
-                }
-                ms.push(m);
+                ms.push(parse_method("--methods", name.trim())?);
             }
             let text = match kind.as_str() {
                 "tolerance" => dieselsim::sim::study::tolerance_study(&sim, &ms, threads, &out),

@@ -9,7 +9,7 @@ use dieselsim::sim::reference::reference;
 use dieselsim::sim::study::{StudyCase, compare, monotone, rows, run_cases};
 use dieselsim::sim::{Simulation, output};
 use dieselsim::solver::Method;
-use dieselsim::solver::sparsity::probe_jac_v;
+use dieselsim::solver::sparsity::{probe_columns, probe_jac_v};
 
 fn short(duration_s: f64) -> Simulation {
     let m = config::load_model(&common::repo_file("models/mwm_tbrhs518s.json")).expect("model");
@@ -86,15 +86,8 @@ fn bdf_error_falls_monotonically_with_rtol_and_rk4_with_the_step() {
 
 /// The sparsity pattern as the solvers probe it (`solver::sparsity`), as (row, column) pairs.
 fn probed_pattern(sim: &Simulation, modes: &dieselsim::engine::Modes, t: f64, y: &[f64]) -> Vec<(usize, usize)> {
-    let n = y.len();
-    let (mut v, mut out, mut pattern) = (vec![0.0; n], vec![0.0; n], Vec::new());
-    for j in 0..n {
-        v[j] = f64::NAN;
-        probe_jac_v(&sim.engine, &sim.env, modes, t, y, &v, &mut out);
-        v[j] = 0.0;
-        pattern.extend(out.iter().enumerate().filter(|(_, o)| o.is_nan()).map(|(i, _)| (i, j)));
-    }
-    pattern
+    let cols = probe_columns(y.len(), |v, out| probe_jac_v(&sim.engine, &sim.env, modes, t, y, v, out));
+    cols.iter().enumerate().flat_map(|(j, rows)| rows.iter().map(move |&i| (i, j))).collect()
 }
 
 #[test]

@@ -192,14 +192,9 @@ fn longest_first(sims: Vec<Simulation>, cases: &[StudyCase], threads: usize) -> 
         }),
         Err(_) => work(),
     }
-    // Every index is taken exactly once above, so every slot holds its run.
-    done.into_iter()
-        .zip(pending)
-        .filter_map(|(d, p)| {
-            let d = d.into_inner().unwrap_or_else(|e| e.into_inner());
-            d.or_else(|| p.into_inner().unwrap_or_else(|e| e.into_inner()).map(|s| s.run()))
-        })
-        .collect()
+    // Every index is taken exactly once above (a worker's panic ends the scope with it), so
+    // every slot holds its run.
+    done.into_iter().filter_map(|d| d.into_inner().unwrap_or_else(|e| e.into_inner())).collect()
 }
 
 /// Table rows of runs against a reference run.

@@ -16,6 +16,7 @@
 //! function, `SUNContext_Create` with a null communicator); a SUNDIALS 7 install fails to
 //! compile here with a clear message rather than misbehave.
 
+use super::sparsity::probe_columns;
 use super::{Driver, Independent, SolverOptions, SolverStats};
 use crate::engine::{Engine, Environment, Modes};
 use crate::error::SimError;
@@ -118,24 +119,6 @@ pub fn greedy_colouring(cols: &[Vec<usize>]) -> Vec<usize> {
     colour
 }
 
-/// Probe the sparsity pattern of an `n × n` Jacobian through J·v products: column `j`'s
-/// non-zeros are the rows where the product with a NaN tangent in slot `j` (zero elsewhere)
-/// is NaN (or non-zero). NaN propagates through every operation that depends on the input,
-/// so couplings whose derivative happens to be zero at the probe point are found too.
-/// Costs `n` products, once per integration.
-pub fn probe_columns(n: usize, mut jac_v: impl FnMut(&[f64], &mut [f64])) -> Vec<Vec<usize>> {
-    let mut v = vec![0.0; n];
-    let mut out = vec![0.0; n];
-    (0..n)
-        .map(|j| {
-            v[j] = f64::NAN;
-            jac_v(&v, &mut out);
-            v[j] = 0.0;
-            out.iter().enumerate().filter(|(_, x)| x.is_nan() || **x != 0.0).map(|(i, _)| i).collect()
-        })
-        .collect()
-}
-
 /// What CVODE's callbacks reach through their `user_data` pointer.
 struct Callbacks<'a> {
     engine: &'a Engine,
@@ -177,13 +160,7 @@ impl Callbacks<'_> {
     /// The exact J·v by forward-mode AD, as in `integrate`'s `jac_v` closure.
     fn jac_v(&self, t: f64, x: &[f64], v: &[f64], out: &mut [f64]) {
         let (mut xd, mut yd) = (self.xd.borrow_mut(), self.yd.borrow_mut());
-        for i in 0..x.len() {
-            xd[i] = Dual64::new(x[i], v[i]);
-        }
-        self.engine.rhs(self.env, &self.modes.borrow(), t, &xd, &mut yd);
-        for i in 0..out.len() {
-            out[i] = yd[i].eps;
-        }
+        super::dual_jac_v(self.engine, self.env, &self.modes.borrow(), t, x, v, out, &mut xd, &mut yd);
         self.jac_v_evals.set(self.jac_v_evals.get() + 1);
     }
 

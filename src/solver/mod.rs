@@ -262,16 +262,8 @@ pub fn integrate(
         if m.probe_valves_open {
             // Only while the builder probes the sparsity pattern (see `sparsity`).
             sparsity::probe_jac_v(engine, env, &m, t, x, v, y);
-            return;
-        }
-        drop(m);
-        let (mut xd, mut yd) = (bufx.borrow_mut(), bufy.borrow_mut());
-        for i in 0..x.len() {
-            xd[i] = Dual64::new(x[i], v[i]);
-        }
-        engine.rhs(env, &modes.borrow(), t, &xd, &mut yd);
-        for i in 0..y.len() {
-            y[i] = yd[i].eps;
+        } else {
+            dual_jac_v(engine, env, &m, t, x, v, y, &mut bufx.borrow_mut(), &mut bufy.borrow_mut());
         }
     };
     let theta_idx = engine.layout.crank;
@@ -484,6 +476,31 @@ where
 /// The first interpolation failure recorded while the driver observed a step.
 fn observe_failed(failed: RefCell<Option<String>>) -> Option<String> {
     failed.into_inner()
+}
+
+/// Exact J·v at `(t, x)` by forward-mode AD: the right-hand side on dual numbers `x + ε v`,
+/// whose ε parts are `out = J v` (units of the rates per unit of `v`). `xd`, `yd` are
+/// scratch of the state's length. The one J·v of every implicit path (diffsol, CVODE, the
+/// sparsity probe).
+#[allow(clippy::too_many_arguments)] // the rhs's own arguments, the product and its scratch
+pub(crate) fn dual_jac_v(
+    engine: &Engine,
+    env: &Environment,
+    modes: &Modes,
+    t: f64,
+    x: &[f64],
+    v: &[f64],
+    out: &mut [f64],
+    xd: &mut [Dual64],
+    yd: &mut [Dual64],
+) {
+    for ((d, &xi), &vi) in xd.iter_mut().zip(x).zip(v) {
+        *d = Dual64::new(xi, vi);
+    }
+    engine.rhs(env, modes, t, xd, yd);
+    for (o, d) in out.iter_mut().zip(yd.iter()) {
+        *o = d.eps;
+    }
 }
 
 /// Overwrite the solver's state (forces diffsol to restart consistently: BDF at order 1,

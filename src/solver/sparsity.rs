@@ -58,26 +58,36 @@ pub fn probe_jac_v(engine: &Engine, env: &Environment, modes: &Modes, t: f64, x:
     let n = x.len();
     let mut xd = vec![Dual64::from(0.0); n];
     let mut yd = vec![Dual64::from(0.0); n];
-    let mut eval = |at: &[f64], yd: &mut [Dual64]| {
-        for i in 0..n {
-            xd[i] = Dual64::new(at[i], v[i]);
-        }
-        engine.rhs(env, modes, t, &xd, yd);
-    };
-    eval(x, &mut yd);
-    for (o, d) in out.iter_mut().zip(&yd) {
-        *o = d.eps;
-    }
+    super::dual_jac_v(engine, env, modes, t, x, v, out, &mut xd, &mut yd);
+    let mut probe = vec![0.0; n];
     for q in probe_points(x, &engine.layout.nominal) {
-        eval(&q, &mut yd);
+        super::dual_jac_v(engine, env, modes, t, &q, v, &mut probe, &mut xd, &mut yd);
         if yd.iter().all(|d| d.re.is_finite()) {
-            for (o, d) in out.iter_mut().zip(&yd) {
-                if d.eps.is_nan() {
+            for (o, p) in out.iter_mut().zip(&probe) {
+                if p.is_nan() {
                     *o = f64::NAN;
                 }
             }
         }
     }
+}
+
+/// Probe the sparsity pattern of an `n × n` Jacobian through J·v products: column `j`'s
+/// non-zeros are the rows where the product with a NaN tangent in slot `j` (zero elsewhere)
+/// is NaN (or non-zero). NaN propagates through every operation that depends on the input,
+/// so couplings whose derivative happens to be zero at the probe point are found too.
+/// Costs `n` products, once per integration.
+pub fn probe_columns(n: usize, mut jac_v: impl FnMut(&[f64], &mut [f64])) -> Vec<Vec<usize>> {
+    let mut v = vec![0.0; n];
+    let mut out = vec![0.0; n];
+    (0..n)
+        .map(|j| {
+            v[j] = f64::NAN;
+            jac_v(&v, &mut out);
+            v[j] = 0.0;
+            out.iter().enumerate().filter(|(_, x)| x.is_nan() || **x != 0.0).map(|(i, _)| i).collect()
+        })
+        .collect()
 }
 
 #[cfg(test)]
