@@ -56,6 +56,11 @@ struct SolverArgs {
     /// Independent variable: time (default) or crank_angle (BDF only).
     #[arg(long, default_value = "time")]
     independent: String,
+    /// Linear algebra of the implicit methods: sparse (default: LU with the pivot order fixed
+    /// per run, faer's LU where a pivot fails), sparse_faer (faer's partial-pivoting LU every
+    /// time) or dense (nalgebra).
+    #[arg(long, default_value = "sparse")]
+    linear_algebra: String,
 }
 
 #[derive(Subcommand)]
@@ -321,6 +326,16 @@ fn set_solver(o: &mut dieselsim::solver::SolverOptions, a: &SolverArgs) -> Resul
         "located" => dieselsim::solver::ValveEvents::Located,
         other => return Err(format!("--valve-events: \"{other}\" is not an option: expected restart or located")),
     };
+    o.linear_algebra = match a.linear_algebra.as_str() {
+        "sparse" => dieselsim::solver::LinearAlgebra::Sparse,
+        "sparse_faer" => dieselsim::solver::LinearAlgebra::SparseFaer,
+        "dense" => dieselsim::solver::LinearAlgebra::Dense,
+        other => {
+            return Err(format!(
+                "--linear-algebra: \"{other}\" is not an option: expected sparse, sparse_faer or dense"
+            ));
+        }
+    };
     o.rtol = a.rtol;
     o.atol = a.atol;
     Ok(())
@@ -368,6 +383,7 @@ fn run(cli: Cli) -> Result<ExitCode, String> {
             independent: "time".into(),
             step_deg: 0.2,
             valve_events: "restart".into(),
+            linear_algebra: "sparse".into(),
         },
         out: None,
         traces: false,

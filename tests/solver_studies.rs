@@ -113,3 +113,27 @@ fn jacobian_pattern_does_not_depend_on_the_probe_state_and_saved_starts_conserve
     println!("from the saved start at rtol 1e-4: mass {:.1e}, energy {:.1e}", r.mass_rel_error, r.energy_rel_error);
     assert!(r.mass_rel_error.abs() < 1e-10 && r.energy_rel_error < 1e-10);
 }
+
+#[test]
+fn fixed_pivot_lu_agrees_with_faers_lu_and_keeps_its_pivots_on_the_mwm() {
+    // The default sparse LU fixes its pivot order once per run (solver::static_lu); faer's
+    // LU re-pivots every time. Same steps, round-off-level differences: a wrong factor would
+    // show as failed Newton iterations or differences of the order of the tolerance.
+    let mut sim = short(0.5);
+    let fixed = sim.run();
+    sim.solver.linear_algebra = dieselsim::solver::LinearAlgebra::SparseFaer;
+    let faer = sim.run();
+    assert!(fixed.stats.lu_factorizations > 100, "{:?}", fixed.stats);
+    assert_eq!(fixed.stats.lu_pivot_fallbacks, 0, "the scaled diagonal pivots should hold on the MWM");
+    assert_eq!(fixed.cycles.len(), faer.cycles.len());
+    let mut worst = (0.0_f64, 0.0_f64);
+    for (a, b) in fixed.cycles.iter().zip(&faer.cycles) {
+        worst.0 = worst.0.max((a.speed_rpm - b.speed_rpm).abs());
+        for (pa, pb) in a.pmax_bar.iter().zip(&b.pmax_bar) {
+            worst.1 = worst.1.max((pa - pb).abs());
+        }
+    }
+    println!("fixed-pivot vs faer LU: speed {:.1e} rpm, pmax {:.1e} bar", worst.0, worst.1);
+    assert!(worst.0 < 1e-4 && worst.1 < 1e-3, "{worst:?}");
+    assert!(fixed.mass_rel_error.abs() < 1e-12 && fixed.energy_rel_error < 1e-11);
+}

@@ -6,6 +6,8 @@
 //! root (`state_mut_back`), the modes and states are changed by the [`Driver`], and `dy` is
 //! recomputed so the restart is consistent (diffsol-notes §3.3–3.4). Stop times are only used
 //! for control actions the driver asks for (steady-state rack updates), never for output.
+//! The Newton matrices are factorised by [`static_lu`] (pivot order fixed per run, faer's LU
+//! as the fallback) unless [`LinearAlgebra`] asks for faer's LU or the dense one.
 
 pub mod closed_cycle;
 pub mod crank_angle;
@@ -13,6 +15,7 @@ pub mod crank_angle;
 pub mod cvode;
 pub mod fixed_step;
 pub mod sparsity;
+pub mod static_lu;
 
 use crate::engine::{Engine, Environment, Modes};
 use crate::error::SimError;
@@ -22,6 +25,7 @@ use diffsol::{
     OdeSolverStopReason, Op, Vector,
 };
 use serde::Serialize;
+use static_lu::StaticPivotLu;
 use std::cell::RefCell;
 use std::time::Instant;
 
@@ -82,9 +86,13 @@ pub const CVODE_MISSING: &str =
 /// Linear algebra of the implicit methods.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum LinearAlgebra {
-    /// Sparse faer LU with a coloured Jacobian (default: 3.7× faster than dense on the MWM,
-    /// 0.63 s against 2.32 s for the same 6 steady cycles at 1180 rpm, rtol 1e-6).
+    /// Sparse, coloured Jacobian, LU with the pivot order fixed per run and faer's LU where a
+    /// pivot fails ([`static_lu`]; default).
     Sparse,
+    /// Sparse, coloured Jacobian, faer's partial-pivoting LU at every factorisation (sparse
+    /// was 3.7× faster than dense on the MWM, 0.63 s against 2.32 s for the same 6 steady
+    /// cycles at 1180 rpm, rtol 1e-6).
+    SparseFaer,
     /// Dense nalgebra LU, Jacobian from one J·v per column.
     Dense,
 }
@@ -163,6 +171,9 @@ pub struct SolverStats {
     pub jacobian_evals: usize,
     /// LU factorisations (linear-solver setups).
     pub lu_factorizations: usize,
+    /// Factorisations whose fixed pivots failed the check and were redone by faer's
+    /// partial-pivoting LU (default sparse linear algebra only).
+    pub lu_pivot_fallbacks: usize,
     /// Newton iterations.
     pub nonlinear_iterations: usize,
     /// Newton convergence failures.
@@ -307,12 +318,27 @@ pub fn integrate(
     // The sparse Jacobian pattern is probed once, at build time, by feeding NaN through
     // jac_v: switch every mode on for that probe so every coupling is in the pattern, and
     // probe at several states (`sparsity::probe_jac_v`) so every branch is.
-    let sparse = opts.linear_algebra == LinearAlgebra::Sparse;
+    let sparse = opts.linear_algebra != LinearAlgebra::Dense;
+    let static_lu = opts.linear_algebra == LinearAlgebra::Sparse;
     let saved = modes.borrow().clone();
     if sparse {
         modes.borrow_mut().all_on();
     }
+    let fallbacks_before = static_lu::fallbacks_on_this_thread();
+    let _scales = static_lu::ScaleGuard::set(&engine.layout.nominal);
     let result = match (opts.method, sparse) {
+        (Method::Bdf, true) if static_lu => solve_with!(FaerSparseMat<f64>, |p| {
+            *modes.borrow_mut() = saved.clone();
+            p.bdf::<StaticPivotLu>()
+        }),
+        (Method::TrBdf2, true) if static_lu => solve_with!(FaerSparseMat<f64>, |p| {
+            *modes.borrow_mut() = saved.clone();
+            p.tr_bdf2::<StaticPivotLu>()
+        }),
+        (Method::Esdirk34, true) if static_lu => solve_with!(FaerSparseMat<f64>, |p| {
+            *modes.borrow_mut() = saved.clone();
+            p.esdirk34::<StaticPivotLu>()
+        }),
         (Method::Bdf, true) => solve_with!(FaerSparseMat<f64>, |p| {
             *modes.borrow_mut() = saved.clone();
             p.bdf::<FaerSparseLU<f64>>()
@@ -341,8 +367,9 @@ pub fn integrate(
         (Method::Cvode, _) => unreachable!("CVODE is dispatched before diffsol's methods"),
     };
     if sparse {
-        stats.method.push_str("_sparse");
+        stats.method.push_str(if static_lu { "_sparse" } else { "_sparse_faer" });
     }
+    stats.lu_pivot_fallbacks = static_lu::fallbacks_on_this_thread() - fallbacks_before;
     stats.wall_time_s = start.elapsed().as_secs_f64();
     (stats, result)
 }
