@@ -522,7 +522,7 @@ pub struct ScalingRow {
     pub cylinders: usize,
     /// States.
     pub states: usize,
-    /// `sparse` or `dense`.
+    /// `sparse` (fixed-pivot LU), `sparse_faer` (faer's LU) or `dense`.
     pub linear_algebra: String,
     /// Cycles integrated.
     pub cycles: usize,
@@ -532,10 +532,12 @@ pub struct ScalingRow {
     pub wall_per_cycle_per_cylinder_s: f64,
     /// Steps per cycle.
     pub steps_per_cycle: f64,
+    /// Factorisations the fixed-pivot LU handed to faer's (`sparse` only).
+    pub lu_pivot_fallbacks: usize,
 }
 
 /// `dieselsim study scaling`: cost per simulated cycle of derived engines of 1, 2, 4, 6, 8,
-/// 12 and 16 cylinders, sparse against dense linear algebra, on a fixed number of steady
+/// 12 and 16 cylinders, sparse (fixed-pivot and faer LU) against dense linear algebra, on a fixed number of steady
 /// cycles at the base scenario's initial point. Writes `scaling.csv`/`scaling.json`.
 pub fn scaling_study(
     model: &crate::config::ModelConfig,
@@ -552,7 +554,12 @@ pub fn scaling_study(
         if !issues.is_empty() {
             return Err(crate::error::ConfigError { file: format!("(derived {n}-cylinder model)"), issues }.into());
         }
-        for la in [crate::solver::LinearAlgebra::Sparse, crate::solver::LinearAlgebra::Dense] {
+        use crate::solver::LinearAlgebra;
+        for (la, name) in [
+            (LinearAlgebra::Sparse, "sparse"),
+            (LinearAlgebra::SparseFaer, "sparse_faer"),
+            (LinearAlgebra::Dense, "dense"),
+        ] {
             let mut sim = Simulation::new(&m, scenario, model_dir)?;
             sim.solver.linear_algebra = la;
             sim.steady.max_cycles = cycles;
@@ -563,38 +570,41 @@ pub fn scaling_study(
             rows_out.push(ScalingRow {
                 cylinders: n,
                 states: sim.engine.layout.n,
-                linear_algebra: if la == crate::solver::LinearAlgebra::Sparse { "sparse" } else { "dense" }.into(),
+                linear_algebra: name.into(),
                 cycles: done,
                 wall_per_cycle_s: w,
                 wall_per_cycle_per_cylinder_s: w / n as f64,
                 steps_per_cycle: r.stats.steps as f64 / done as f64,
+                lu_pivot_fallbacks: r.stats.lu_pivot_fallbacks,
             });
         }
     }
     std::fs::create_dir_all(out).map_err(|e| io(out, e))?;
     let mut csv = String::from(
-        "cylinders,states,linear_algebra,cycles,wall_per_cycle_s,wall_per_cycle_per_cylinder_s,steps_per_cycle\n",
+        "cylinders,states,linear_algebra,cycles,wall_per_cycle_s,wall_per_cycle_per_cylinder_s,steps_per_cycle,lu_pivot_fallbacks\n",
     );
-    let mut text = String::from("cyl states  la      s/cycle   s/cycle/cyl  steps/cycle\n");
+    let mut text = String::from("cyl states  la           s/cycle   s/cycle/cyl  steps/cycle  LU fallbacks\n");
     for r in &rows_out {
         csv.push_str(&format!(
-            "{},{},{},{},{},{},{}\n",
+            "{},{},{},{},{},{},{},{}\n",
             r.cylinders,
             r.states,
             r.linear_algebra,
             r.cycles,
             r.wall_per_cycle_s,
             r.wall_per_cycle_per_cylinder_s,
-            r.steps_per_cycle
+            r.steps_per_cycle,
+            r.lu_pivot_fallbacks
         ));
         text.push_str(&format!(
-            "{:>3} {:>6}  {:<6} {:>9.4} {:>12.5} {:>12.0}\n",
+            "{:>3} {:>6}  {:<11} {:>9.4} {:>12.5} {:>12.0} {:>13}\n",
             r.cylinders,
             r.states,
             r.linear_algebra,
             r.wall_per_cycle_s,
             r.wall_per_cycle_per_cylinder_s,
-            r.steps_per_cycle
+            r.steps_per_cycle,
+            r.lu_pivot_fallbacks
         ));
     }
     let per_cyl = |n: usize| {
