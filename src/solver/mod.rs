@@ -366,7 +366,9 @@ pub fn integrate(
         }),
         (Method::Cvode, _) => unreachable!("CVODE is dispatched before diffsol's methods"),
     };
-    if sparse {
+    // The linear algebra is named only for the methods that have one (not RK4, not Tsit45).
+    let implicit = matches!(opts.method, Method::Bdf | Method::TrBdf2 | Method::Esdirk34);
+    if sparse && implicit {
         stats.method.push_str(if static_lu { "_sparse" } else { "_sparse_faer" });
     }
     stats.lu_pivot_fallbacks = static_lu::fallbacks_on_this_thread() - fallbacks_before;
