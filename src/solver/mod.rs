@@ -326,31 +326,30 @@ pub fn integrate(
     }
     let fallbacks_before = static_lu::fallbacks_on_this_thread();
     let _scales = static_lu::ScaleGuard::set(&engine.layout.nominal);
+    // One implicit method on the sparse matrix type with the linear solver `$lu`; the modes
+    // saved before the pattern probe are restored once the problem is built.
+    macro_rules! sparse_with {
+        ($lu:ty) => {
+            match opts.method {
+                Method::Bdf => solve_with!(FaerSparseMat<f64>, |p| {
+                    *modes.borrow_mut() = saved.clone();
+                    p.bdf::<$lu>()
+                }),
+                Method::TrBdf2 => solve_with!(FaerSparseMat<f64>, |p| {
+                    *modes.borrow_mut() = saved.clone();
+                    p.tr_bdf2::<$lu>()
+                }),
+                Method::Esdirk34 => solve_with!(FaerSparseMat<f64>, |p| {
+                    *modes.borrow_mut() = saved.clone();
+                    p.esdirk34::<$lu>()
+                }),
+                _ => unreachable!("only the implicit methods take a sparse linear solver"),
+            }
+        };
+    }
     let result = match (opts.method, sparse) {
-        (Method::Bdf, true) if static_lu => solve_with!(FaerSparseMat<f64>, |p| {
-            *modes.borrow_mut() = saved.clone();
-            p.bdf::<StaticPivotLu>()
-        }),
-        (Method::TrBdf2, true) if static_lu => solve_with!(FaerSparseMat<f64>, |p| {
-            *modes.borrow_mut() = saved.clone();
-            p.tr_bdf2::<StaticPivotLu>()
-        }),
-        (Method::Esdirk34, true) if static_lu => solve_with!(FaerSparseMat<f64>, |p| {
-            *modes.borrow_mut() = saved.clone();
-            p.esdirk34::<StaticPivotLu>()
-        }),
-        (Method::Bdf, true) => solve_with!(FaerSparseMat<f64>, |p| {
-            *modes.borrow_mut() = saved.clone();
-            p.bdf::<FaerSparseLU<f64>>()
-        }),
-        (Method::TrBdf2, true) => solve_with!(FaerSparseMat<f64>, |p| {
-            *modes.borrow_mut() = saved.clone();
-            p.tr_bdf2::<FaerSparseLU<f64>>()
-        }),
-        (Method::Esdirk34, true) => solve_with!(FaerSparseMat<f64>, |p| {
-            *modes.borrow_mut() = saved.clone();
-            p.esdirk34::<FaerSparseLU<f64>>()
-        }),
+        (Method::Bdf | Method::TrBdf2 | Method::Esdirk34, true) if static_lu => sparse_with!(StaticPivotLu),
+        (Method::Bdf | Method::TrBdf2 | Method::Esdirk34, true) => sparse_with!(FaerSparseLU<f64>),
         (Method::Bdf, false) => solve_with!(NalgebraMat<f64>, |p| p.bdf::<NalgebraLU<f64>>()),
         (Method::TrBdf2, false) => solve_with!(NalgebraMat<f64>, |p| p.tr_bdf2::<NalgebraLU<f64>>()),
         (Method::Esdirk34, false) => solve_with!(NalgebraMat<f64>, |p| p.esdirk34::<NalgebraLU<f64>>()),
