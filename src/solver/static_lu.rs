@@ -18,9 +18,15 @@
 //! - **Numeric factorisation.** A left-looking sweep over that fixed pattern: no search, no
 //!   reach, no allocation.
 //! - **Pivot check.** Each pivot must be at least [`PIVOT_TOL`] times the largest entry below
-//!   it in its column (threshold partial pivoting's acceptance test). Where it is not, the
-//!   adapter [`StaticPivotLu`] factorises that matrix with faer's partial-pivoting LU
-//!   instead, so an unsuitable diagonal costs time, never accuracy.
+//!   it in its column of `D⁻¹ A D`, D the states' nominal magnitudes (threshold partial
+//!   pivoting's acceptance test, made in the states' own units: the similarity leaves the
+//!   pivots unchanged). Where it fails, the adapter [`StaticPivotLu`] factorises that matrix
+//!   with faer's partial-pivoting LU instead: a weak diagonal pivot is never used.
+//!
+//! Measured: 1924 entries in L + U, about 20 µs per numeric LU in the profile. The default
+//! 20 s job took 12.68 and 12.64 s against 18.21 and 17.90 s with faer's LU, run alternately,
+//! with the same steps. No factorisation fell back in the default job, the speed test, the
+//! 10→95 % test, the SAE 50 at 30 °C run or the 1–16-cylinder scaling study.
 
 use diffsol::{Context, FaerContext, FaerSparseLU, FaerSparseMat, FaerVec, Matrix, MatrixCommon, Vector};
 // diffsol's linear-solver trait for matrices lives in diffsol-la (pinned to diffsol's version).
