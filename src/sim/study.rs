@@ -547,6 +547,7 @@ pub fn scaling_study(
     cycles: usize,
     out: &std::path::Path,
 ) -> Result<String, crate::error::SimError> {
+    use crate::solver::LinearAlgebra;
     let mut rows_out = Vec::new();
     for &n in cylinders {
         let m = derived_model(model, n);
@@ -554,7 +555,6 @@ pub fn scaling_study(
         if !issues.is_empty() {
             return Err(crate::error::ConfigError { file: format!("(derived {n}-cylinder model)"), issues }.into());
         }
-        use crate::solver::LinearAlgebra;
         for (la, name) in [
             (LinearAlgebra::Sparse, "sparse"),
             (LinearAlgebra::SparseFaer, "sparse_faer"),

@@ -89,24 +89,26 @@ pub fn integrate_crank_angle(
         Err(e) => Err(driver.failure(t0, y0, &vec![0.0; n], e.to_string(), None)),
         Ok(mut problem) => {
             problem.ode_options.max_number_timesteps = usize::MAX / 2;
-            let r = if opts.linear_algebra == super::LinearAlgebra::SparseFaer {
-                match problem.bdf::<FaerSparseLU<f64>>() {
-                    Ok(mut s) => drive(&mut s, engine, env, modes, driver, &mut stats, &non_finite, &time_stop, &rhs),
-                    Err(e) => Err(driver.failure(t0, y0, &vec![0.0; n], e.to_string(), None)),
-                }
-            } else {
-                // The time slot's scale: a tenth of a second, as its absolute tolerance.
-                let mut scale = engine.layout.nominal.clone();
-                scale[ti] = 0.1;
-                let _scales = super::static_lu::ScaleGuard::set(&scale);
-                let before = super::static_lu::fallbacks_on_this_thread();
-                let r = match problem.bdf::<super::static_lu::StaticPivotLu>() {
-                    Ok(mut s) => drive(&mut s, engine, env, modes, driver, &mut stats, &non_finite, &time_stop, &rhs),
-                    Err(e) => Err(driver.failure(t0, y0, &vec![0.0; n], e.to_string(), None)),
+            // The time slot's scale: a tenth of a second, as its absolute tolerance.
+            let mut scale = engine.layout.nominal.clone();
+            scale[ti] = 0.1;
+            let lu_scales = super::static_lu::ScaleGuard::set(&scale);
+            macro_rules! bdf_with {
+                ($lu:ty) => {
+                    match problem.bdf::<$lu>() {
+                        Ok(mut s) => {
+                            drive(&mut s, engine, env, modes, driver, &mut stats, &non_finite, &time_stop, &rhs)
+                        }
+                        Err(e) => Err(driver.failure(t0, y0, &vec![0.0; n], e.to_string(), None)),
+                    }
                 };
-                stats.lu_pivot_fallbacks = super::static_lu::fallbacks_on_this_thread() - before;
-                r
+            }
+            let r = if opts.linear_algebra == super::LinearAlgebra::SparseFaer {
+                bdf_with!(FaerSparseLU<f64>)
+            } else {
+                bdf_with!(super::static_lu::StaticPivotLu)
             };
+            stats.lu_pivot_fallbacks = lu_scales.fallbacks();
             let ops = problem.eqn.rhs().statistics();
             stats.rhs_evals = ops.number_of_calls;
             stats.jac_v_evals = ops.number_of_jac_muls;

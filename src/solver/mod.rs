@@ -324,8 +324,7 @@ pub fn integrate(
     if sparse {
         modes.borrow_mut().all_on();
     }
-    let fallbacks_before = static_lu::fallbacks_on_this_thread();
-    let _scales = static_lu::ScaleGuard::set(&engine.layout.nominal);
+    let lu_scales = static_lu::ScaleGuard::set(&engine.layout.nominal);
     // One implicit method on the sparse matrix type with the linear solver `$lu`; the modes
     // saved before the pattern probe are restored once the problem is built.
     macro_rules! sparse_with {
@@ -370,7 +369,7 @@ pub fn integrate(
     if sparse && implicit {
         stats.method.push_str(if static_lu { "_sparse" } else { "_sparse_faer" });
     }
-    stats.lu_pivot_fallbacks = static_lu::fallbacks_on_this_thread() - fallbacks_before;
+    stats.lu_pivot_fallbacks = lu_scales.fallbacks();
     stats.wall_time_s = start.elapsed().as_secs_f64();
     (stats, result)
 }

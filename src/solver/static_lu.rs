@@ -46,17 +46,26 @@ thread_local! {
 }
 
 /// Sets the state scales that [`StaticPivotLu`]s built on this thread use for their pivot
-/// check, until dropped. diffsol builds its linear solver through `Default`, so the scales
-/// cannot be passed as an argument. Without a guard (or with scales of the wrong length) the
-/// check is made on the unscaled matrix: still safe, but with the MWM's mixed units it refuses
-/// nearly every factorisation (11062 of 11065 on 3 s of the default transient).
-pub struct ScaleGuard(());
+/// check, until dropped, and counts their fallbacks meanwhile. diffsol builds its linear
+/// solver through `Default`, so the scales cannot be passed as an argument. Without a guard
+/// (or with scales of the wrong length) the check is made on the unscaled matrix: still safe,
+/// but with the MWM's mixed units it refuses nearly every factorisation (11062 of 11065 on
+/// 3 s of the default transient).
+pub struct ScaleGuard {
+    fallbacks_at_set: usize,
+}
 
 impl ScaleGuard {
     /// Use `scale` (each state's typical magnitude) for the solvers built while the guard lives.
     pub fn set(scale: &[f64]) -> Self {
         SCALES.with(|s| *s.borrow_mut() = scale.to_vec());
-        Self(())
+        Self { fallbacks_at_set: FALLBACKS.with(|c| c.get()) }
+    }
+
+    /// Factorisations on this thread that failed the static pivot check and were done by
+    /// faer's partial-pivoting LU instead, since [`Self::set`] (runs are single-threaded).
+    pub fn fallbacks(&self) -> usize {
+        FALLBACKS.with(|c| c.get()) - self.fallbacks_at_set
     }
 }
 
@@ -64,12 +73,6 @@ impl Drop for ScaleGuard {
     fn drop(&mut self) {
         SCALES.with(|s| s.borrow_mut().clear());
     }
-}
-
-/// Factorisations on this thread that failed the static pivot check and were done by faer's
-/// partial-pivoting LU instead (a run reads it before and after; runs are single-threaded).
-pub fn fallbacks_on_this_thread() -> usize {
-    FALLBACKS.with(|c| c.get())
 }
 
 /// A pivot that failed the check: its column in the permuted order, its value and the
@@ -93,6 +96,8 @@ pub struct StaticLu {
     /// Scale of each permuted state (`scale[perm[new]]`): the pivot check is made on
     /// `D⁻¹ A D`, which has the same pivots as `A` but entries free of the states' units.
     scale: Vec<f64>,
+    /// Its reciprocal (set-up work, so the factorisation only multiplies).
+    inv_scale: Vec<f64>,
     /// For each permuted column, the range in `a_src`/`a_row` of the matrix entries it holds.
     a_ptr: Vec<usize>,
     /// Index of the entry in the matrix's value array.
@@ -120,6 +125,7 @@ impl StaticLu {
         assert_eq!(scale.len(), n, "one scale per state");
         let perm = amd_order(n, col_ptr, row_idx);
         let scale: Vec<f64> = perm.iter().map(|&old| scale[old].abs().max(f64::MIN_POSITIVE)).collect();
+        let inv_scale = scale.iter().map(|v| 1.0 / v).collect();
         let mut inv = vec![0; n];
         for (new, &old) in perm.iter().enumerate() {
             inv[old] = new;
@@ -189,6 +195,7 @@ impl StaticLu {
             n,
             perm,
             scale,
+            inv_scale,
             a_ptr,
             a_src,
             a_row,
@@ -232,7 +239,7 @@ impl StaticLu {
             let d = x[j];
             x[j] = 0.0;
             let lj = &self.l_idx[self.l_ptr[j]..self.l_ptr[j + 1]];
-            let column_max = lj.iter().fold(0.0_f64, |m, &i| m.max(x[i].abs() / self.scale[i])) * self.scale[j];
+            let column_max = lj.iter().fold(0.0_f64, |m, &i| m.max(x[i].abs() * self.inv_scale[i])) * self.scale[j];
             if !(d.is_finite() && d != 0.0 && d.abs() >= PIVOT_TOL * column_max) {
                 for &i in lj {
                     x[i] = 0.0;
@@ -508,15 +515,14 @@ mod tests {
             (0..n).flat_map(|j| idx[ptr[j]..ptr[j + 1]].iter().map(move |&i| (i, j))).collect();
         let m = FaerSparseMat::try_from_triplets(n, n, ij, val.to_vec(), FaerContext::default()).unwrap();
         let op = Fixed(m);
-        let _g = ScaleGuard::set(scale);
+        let guard = ScaleGuard::set(scale);
         let mut ls = StaticPivotLu::default();
         ls.set_sparsity(&op);
-        let before = fallbacks_on_this_thread();
         ls.set_linearisation(&op);
         let b = mul(n, ptr, idx, val, &vec![1.0; n], false);
         let mut x = FaerVec::from_vec(b, FaerContext::default());
         ls.solve_in_place(&mut x).unwrap();
-        (x.inner_mut().col_as_slice_mut(0).to_vec(), fallbacks_on_this_thread() - before)
+        (x.inner_mut().col_as_slice_mut(0).to_vec(), guard.fallbacks())
     }
 
     #[test]
