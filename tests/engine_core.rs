@@ -100,12 +100,16 @@ fn events_fire_once_per_cycle_at_their_nominal_angles_at_constant_speed() {
     let mut worst_deg: f64 = 0.0;
     for ev in &r.event_log {
         *counts.entry((ev.cylinder, ev.kind)).or_default() += 1;
-        worst_deg = worst_deg.max((ev.located - ev.scheduled).abs().to_degrees());
+        match ev.scheduled {
+            Some(a) => worst_deg = worst_deg.max((ev.located - a).abs().to_degrees()),
+            None => assert_eq!(ev.kind, EventKind::Ign, "a crank-angle event without a schedule"),
+        }
     }
-    // Events fired within the 100 cycles: each cylinder and kind once per 720°.
+    // Events fired within the 100 cycles: each cylinder and kind once per 720°, ignition
+    // included (every cylinder is fuelled at 50 % load).
     let cycles = (theta_end + std::f64::consts::PI) / (4.0 * std::f64::consts::PI);
     for k in 0..e.n_cyl {
-        for kind in EventKind::ALL {
+        for kind in EventKind::CRANK.into_iter().chain([EventKind::Ign]) {
             let c = counts.get(&(k, kind)).copied().unwrap_or(0);
             assert!(
                 (c as f64 - cycles).abs() <= 1.0,
@@ -117,14 +121,31 @@ fn events_fire_once_per_cycle_at_their_nominal_angles_at_constant_speed() {
     }
     // No duplicates: per cylinder and kind, located angles are 720° apart (± the EOI drift
     // from fuel changes).
+    // The first cycle starts from the initial guess; there a delay integral can reach 1 only
+    // late in the cycle (in cylinder 4, 18° before its second SOI, not near TDC).
+    // Ignitions are checked from each cylinder's second SOI on.
     let mut by: HashMap<(usize, EventKind), Vec<f64>> = HashMap::new();
+    let mut sois = vec![0; e.n_cyl];
     for ev in &r.event_log {
-        by.entry((ev.cylinder, ev.kind)).or_default().push(ev.located);
+        if ev.kind == EventKind::Soi {
+            sois[ev.cylinder] += 1;
+        }
+        if ev.kind != EventKind::Ign || sois[ev.cylinder] >= 2 {
+            by.entry((ev.cylinder, ev.kind)).or_default().push(ev.located);
+        }
     }
     for ((k, kind), v) in &by {
         for w in v.windows(2) {
             let gap = (w[1] - w[0]).to_degrees();
             assert!(gap > 600.0 && gap < 840.0, "cylinder {} {:?}: consecutive events {gap:.3}° apart", k + 1, kind);
+        }
+    }
+    // Each ignition follows its cylinder's SOI by a delay of a few degrees.
+    for k in 0..e.n_cyl {
+        for ign in &by[&(k, EventKind::Ign)] {
+            let soi = by[&(k, EventKind::Soi)].iter().copied().filter(|s| s < ign).fold(f64::NAN, f64::max);
+            let delay = (ign - soi).to_degrees();
+            assert!(delay > 0.5 && delay < 30.0, "cylinder {}: ignition {delay:.2}° after SOI", k + 1);
         }
     }
     println!("{} events in {cycles:.2} cycles; worst |located − nominal| = {worst_deg:.3e} °CA", r.event_log.len());
@@ -175,9 +196,9 @@ fn twenty_second_transient_conserves_mass_and_energy_and_is_reproducible() {
     for c in &a.cycles {
         assert!(c.energy_rel_error.abs() < 1e-5, "cycle {}: {}", c.cycle, c.energy_rel_error);
     }
-    // 6 events per cylinder per cycle.
+    // 6 crank-angle events and one ignition per cylinder per cycle.
     let per_cycle = a.transient_events as f64 / a.cycles.len() as f64;
-    assert!((per_cycle - 36.0).abs() < 0.5, "{per_cycle} events per cycle");
+    assert!((per_cycle - 42.0).abs() < 0.5, "{per_cycle} events per cycle");
     let b = sim.run();
     assert_eq!(output::cycles_csv(&sim, &a), output::cycles_csv(&sim, &b), "two identical runs differ");
 }

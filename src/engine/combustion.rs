@@ -14,7 +14,7 @@ use super::layout::cyl;
 use super::rhs::Gas;
 use crate::physics::combustion::oxygen_partial_pressure;
 use crate::physics::soft_clamp;
-use crate::scalar::{Scalar, smoothstep};
+use crate::scalar::Scalar;
 
 /// Rates of one cylinder's combustion states.
 pub struct CombustionRates<S> {
@@ -31,10 +31,6 @@ pub struct CombustionRates<S> {
     /// Radiation weight: 1 after ignition, 0 before [-].
     pub radiation_gate: S,
 }
-
-/// Width of the smooth ignition gate in units of the delay integral: burning ramps up
-/// while the Livengood–Wu integral goes from 1 to 1.02.
-const IGN_GATE: f64 = 0.02;
 
 impl Engine {
     /// O2 partial pressure of a gas [Pa].
@@ -53,20 +49,18 @@ impl Engine {
         mc: &Gas<S>,
         omega: S,
     ) -> CombustionRates<S> {
-        let ign = yc[cyl::IGN];
         let mean_piston_speed = omega * (self.geom.stroke / std::f64::consts::PI);
         // Overall trapped equivalence ratio of the cycle (for the correlations that use it).
         let trapped = mc.m.re() + if self.idi { zone.m.re() } else { 0.0 };
         let phi_zone = S::from(m.fuel_cycle / (trapped * self.gas.f_stoich()).max(1e-12));
-        // Livengood–Wu integral from SOI, at the injection zone's p and T; it stops a little
-        // past 1 so it stays bounded until the next SOI resets it.
+        // Livengood–Wu integral from SOI, at the injection zone's p and T, until ignition
+        // (the integral reaching 1 is an event: `Modes::event_function`).
         let ign_rate = if m.ign_active {
-            let rate = self.ignition.livengood_wu_rate(zone.p, zone.t, phi_zone, mean_piston_speed, omega);
-            rate * (S::one() - smoothstep((ign - 1.1) / 0.1))
+            self.ignition.livengood_wu_rate(zone.p, zone.t, phi_zone, mean_piston_speed, omega)
         } else {
             S::zero()
         };
-        let gate = smoothstep((ign - 1.0) / IGN_GATE);
+        let gate = if m.burning { S::one() } else { S::zero() };
         // Where the burning happens (IDI): by the prechamber's oxygen left.
         let y_air = self.gas.air_mass_fractions()[0];
         let (share, p_o2, t_burn) = if self.idi {

@@ -1,10 +1,12 @@
-//! Crank-angle events and the discrete modes they switch.
+//! Engine events and the discrete modes they switch.
 //!
-//! Every cylinder has six events per cycle: IVO, IVC, EVO, EVC (valve modes) and SOI, EOI
-//! (injection). They are held as absolute, unwrapped crank angles; the solver sees one
-//! monotone root function `g = θ − θ_next` (θ only increases), which has exactly one zero per
-//! event and cannot re-fire after a reset (diffsol-notes §3.4). After each event the next
-//! occurrence is scheduled a full cycle (4π) later, so every event fires once per cycle.
+//! Every cylinder has six crank-angle events per cycle: IVO, IVC, EVO, EVC (valve modes) and
+//! SOI, EOI (injection). They are held as absolute, unwrapped crank angles. After each the next
+//! occurrence is scheduled a full cycle (4π) later, so every crank event fires once per cycle.
+//! A fuelled cylinder also ignites once per cycle, where its Livengood–Wu delay integral
+//! reaches 1: a state event. The solver sees one monotone root function, the larger of
+//! `θ − θ_next` and `I_k − 1` ([`Modes::event_function`]), which has exactly one zero per
+//! event and cannot re-fire after a reset (diffsol-notes §3.4).
 
 use super::build::Engine;
 use super::layout::{cyl, gov};
@@ -25,11 +27,13 @@ pub enum EventKind {
     Soi,
     /// End of injection.
     Eoi,
+    /// Ignition: the delay integral reached 1 (a state event, not a crank angle).
+    Ign,
 }
 
 impl EventKind {
-    /// All kinds, in table order.
-    pub const ALL: [EventKind; 6] = [Self::Ivo, Self::Ivc, Self::Evo, Self::Evc, Self::Soi, Self::Eoi];
+    /// The crank-angle kinds, in table order.
+    pub const CRANK: [EventKind; 6] = [Self::Ivo, Self::Ivc, Self::Evo, Self::Evc, Self::Soi, Self::Eoi];
     /// Short lower-case name.
     pub fn name(self) -> &'static str {
         match self {
@@ -39,9 +43,12 @@ impl EventKind {
             Self::Evc => "evc",
             Self::Soi => "soi",
             Self::Eoi => "eoi",
+            Self::Ign => "ign",
         }
     }
+    /// Slot of a crank-angle kind in `CylModes::next`.
     fn index(self) -> usize {
+        debug_assert!(self != Self::Ign, "ignition has no crank-angle schedule");
         self as usize
     }
 }
@@ -61,8 +68,10 @@ pub struct CylModes {
     pub fuel_cycle: f64,
     /// Value of the cumulative injected-fuel state at the last SOI [kg].
     pub inj_at_soi: f64,
-    /// Ignition-delay integral running (set at SOI).
+    /// Ignition-delay integral running (set at SOI, cleared at ignition).
     pub ign_active: bool,
+    /// Burning: from ignition (the delay integral reaching 1, an event) to the next SOI.
+    pub burning: bool,
     /// Main-chamber (p [Pa], T [K], V [m³]) at the last IVC: Woschni's reference state.
     pub ivc_ref: Option<[f64; 3]>,
     /// Next absolute crank angle of each event kind [rad], indexed by `EventKind as usize`.
@@ -138,6 +147,7 @@ impl Modes {
                 fuel_cycle: 0.0,
                 inj_at_soi: 0.0,
                 ign_active: false,
+                burning: false,
                 ivc_ref: None,
                 next,
             });
@@ -168,6 +178,7 @@ impl Modes {
             c.injecting = true;
             c.inj_rate_per_rad = 1e-6;
             c.ign_active = true;
+            c.burning = true;
         }
         self.hold_speed = false;
         self.hold_rack = false;
@@ -179,8 +190,37 @@ impl Modes {
     /// EOI when valve events are located without a restart.
     pub fn theta_next(&self) -> f64 {
         let kinds: &[EventKind] =
-            if self.valve_events_restart { &EventKind::ALL } else { &[EventKind::Soi, EventKind::Eoi] };
+            if self.valve_events_restart { &EventKind::CRANK } else { &[EventKind::Soi, EventKind::Eoi] };
         self.cyl.iter().flat_map(|c| kinds.iter().map(|k| c.next[k.index()])).fold(f64::INFINITY, f64::min)
+    }
+
+    /// The event function whose zero stops the solver: the larger of `θ − θ_next` (next
+    /// crank event) and [`Self::ignition_function`]. Both increase monotonically (θ and the
+    /// delay integrals only grow) and firing an event moves its term below zero, so the
+    /// function has one zero per event and cannot re-fire after a reset (diffsol-notes §3.4).
+    pub fn event_function(&self, engine: &Engine, y: &[f64]) -> f64 {
+        (y[engine.layout.crank] - self.theta_next()).max(self.ignition_function(engine, y))
+    }
+
+    /// The ignition part of the event function: the largest `I_k − 1` over the cylinders
+    /// whose Livengood–Wu delay integral `I_k` is running (ignition where it reaches 1,
+    /// Livengood & Wu 1955; physics.md §5.3), or −1 while none is.
+    pub fn ignition_function(&self, engine: &Engine, y: &[f64]) -> f64 {
+        let mut g = -1.0_f64;
+        for (c, m) in self.cyl.iter().enumerate() {
+            if m.ign_active {
+                g = g.max(y[engine.layout.cyl[c] + cyl::IGN] - 1.0);
+            }
+        }
+        g
+    }
+
+    /// Cylinders whose ignition is due in state `y`: the delay integral has reached 1 within
+    /// `tol`.
+    pub fn ignitions_due(&self, engine: &Engine, y: &[f64], tol: f64) -> Vec<usize> {
+        (0..self.cyl.len())
+            .filter(|&c| self.cyl[c].ign_active && y[engine.layout.cyl[c] + cyl::IGN] >= 1.0 - tol)
+            .collect()
     }
 
     /// The next valve event (cylinder, kind, angle [rad]).
@@ -202,7 +242,7 @@ impl Modes {
     pub fn due(&self, theta: f64, tol: f64) -> Vec<(usize, EventKind)> {
         let mut v = Vec::new();
         let kinds: &[EventKind] =
-            if self.valve_events_restart { &EventKind::ALL } else { &[EventKind::Soi, EventKind::Eoi] };
+            if self.valve_events_restart { &EventKind::CRANK } else { &[EventKind::Soi, EventKind::Eoi] };
         for (c, m) in self.cyl.iter().enumerate() {
             for &k in kinds {
                 if m.next[k.index()] <= theta + tol {
@@ -214,8 +254,15 @@ impl Modes {
     }
 
     /// Apply one event at crank angle `theta` to the modes and, where it resets a state,
-    /// to `y`. Returns the nominal angle at which the event was scheduled.
-    pub fn fire(&mut self, engine: &Engine, c: usize, kind: EventKind, theta: f64, y: &mut [f64]) -> f64 {
+    /// to `y`. Returns the nominal angle at which a crank-angle event was scheduled (None for
+    /// ignition).
+    pub fn fire(&mut self, engine: &Engine, c: usize, kind: EventKind, theta: f64, y: &mut [f64]) -> Option<f64> {
+        if kind == EventKind::Ign {
+            // The delay integral stops (it keeps its value, 1); burning starts.
+            self.cyl[c].ign_active = false;
+            self.cyl[c].burning = true;
+            return None;
+        }
         let ph = engine.phase[c];
         let scheduled = self.cyl[c].next[kind.index()];
         // Cylinder 1's last fuel, for the single-cylinder comparison mode.
@@ -259,6 +306,7 @@ impl Modes {
                 m.injecting = fuel > 0.0;
                 m.inj_at_soi = y[o + cyl::F_INJ];
                 m.ign_active = fuel > 0.0;
+                m.burning = false;
                 y[o + cyl::IGN] = 0.0;
                 m.next[EventKind::Eoi.index()] = theta + dur;
                 // Next SOI with the advance at the present speed.
@@ -269,8 +317,9 @@ impl Modes {
                 m.inj_rate_per_rad = 0.0;
                 m.next[kind.index()] = f64::INFINITY;
             }
+            EventKind::Ign => unreachable!("handled above"),
         }
-        scheduled
+        Some(scheduled)
     }
 }
 

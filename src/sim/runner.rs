@@ -63,15 +63,16 @@ pub struct StartState {
     pub steady: Option<SteadyReport>,
 }
 
-/// One handled crank-angle event.
+/// One handled event.
 #[derive(Clone, Debug)]
 pub struct EventRecord {
     /// Cylinder (0-based).
     pub cylinder: usize,
     /// Kind.
     pub kind: EventKind,
-    /// Angle it was scheduled for [rad, unwrapped].
-    pub scheduled: f64,
+    /// Angle a crank-angle event was scheduled for [rad, unwrapped]; None for ignition,
+    /// which the delay integral decides.
+    pub scheduled: Option<f64>,
     /// Angle at which the solver located it [rad].
     pub located: f64,
     /// Whether it happened in the transient (else in the steady search).
@@ -268,7 +269,7 @@ impl Runner<'_> {
 
 impl Runner<'_> {
     /// Record a handled event (and count it if the transient is running).
-    fn log_event(&mut self, cylinder: usize, kind: EventKind, scheduled: f64, located: f64) {
+    fn log_event(&mut self, cylinder: usize, kind: EventKind, scheduled: Option<f64>, located: f64) {
         let transient = self.phase == Phase::Transient;
         if transient {
             self.transient_events += 1;
@@ -368,6 +369,12 @@ impl Driver for Runner<'_> {
         let th = y[e.layout.crank + crank::THETA];
         let mut modes = self.modes.borrow_mut();
         let due = modes.due(th, 1e-9);
+        // The root finder lands on I = 1 to round-off; 1e-6 also admits a second cylinder
+        // igniting at the same instant.
+        for k in modes.ignitions_due(e, y, 1e-6) {
+            modes.fire(e, k, EventKind::Ign, th, y);
+            self.log_event(k, EventKind::Ign, None, th);
+        }
         for (k, kind) in due {
             let scheduled = modes.fire(e, k, kind, th, y);
             if kind == EventKind::Soi {

@@ -90,9 +90,20 @@ pub fn compare(run: &RunResult, reference: &RunResult) -> ChannelErrors {
             e.p_cyl_bar = e.p_cyl_bar.max((p - q).abs());
         }
     }
-    let ev = |r: &RunResult| r.event_log.iter().filter(|x| x.transient).map(|x| x.located).collect::<Vec<_>>();
-    for (a, b) in ev(run).iter().zip(ev(reference).iter()) {
-        e.event_deg = e.event_deg.max((a - b).abs().to_degrees());
+    // Event angles compared per cylinder and kind, occurrence by occurrence: an ignition and
+    // a crank event close together may come in either order in two runs.
+    let ev = |r: &RunResult| {
+        let mut by: std::collections::BTreeMap<(usize, &str), Vec<f64>> = Default::default();
+        for x in r.event_log.iter().filter(|x| x.transient) {
+            by.entry((x.cylinder, x.kind.name())).or_default().push(x.located);
+        }
+        by
+    };
+    let (ea, eb) = (ev(run), ev(reference));
+    for (key, a) in &ea {
+        for (p, q) in a.iter().zip(eb.get(key).into_iter().flatten()) {
+            e.event_deg = e.event_deg.max((p - q).abs().to_degrees());
+        }
     }
     e
 }

@@ -2,7 +2,8 @@
 //! choice. The state vector keeps its layout, but the `crank.theta` slot holds the time t
 //! and every rate is divided by ω: dy/dθ = f(t, y)/ω, dt/dθ = 1/ω. All crank events are
 //! then exact stop times (no root finding); the driver's time stops (cycle boundaries of the
-//! steady search, end of the transient) become a root on the time slot. The driver sees
+//! steady search, end of the transient) become a root on the time slot, and ignition (the
+//! delay integrals reaching 1) a second root. The driver sees
 //! time-layout states, so the simulation logic is shared with the time formulation.
 //!
 //! Limitation: the explicit time dependence of the schedules (load lever, governor lever)
@@ -65,8 +66,10 @@ pub fn integrate_crank_angle(
         }
         out[ti] = (w.recip()).eps;
     };
+    // Root 0: the driver's next time stop; root 1: ignition (the delay integrals).
     let root = |x: &[f64], _p: &[f64], _th: f64, g: &mut [f64]| {
         g[0] = x[ti] - time_stop.get();
+        g[1] = modes.borrow().ignition_function(engine, x);
     };
     let mut stats = SolverStats {
         method: format!("{}_sparse_crank_angle", opts.method.name()),
@@ -82,7 +85,7 @@ pub fn integrate_crank_angle(
         .atol(atol)
         .rhs_implicit(&rhs, &jac_v)
         .init(move |_p, _t, y| y.copy_from_slice(&x0), n)
-        .root(&root, 1)
+        .root(&root, 2)
         .build();
     *modes.borrow_mut() = saved;
     let result = match built {
@@ -243,13 +246,14 @@ where
             OdeSolverStopReason::InternalTimestep => {}
             OdeSolverStopReason::TstopReached | OdeSolverStopReason::RootFound(..) => {
                 let is_root = matches!(reason, OdeSolverStopReason::RootFound(..));
+                let is_time_stop = matches!(reason, OdeSolverStopReason::RootFound(_, 0));
                 if is_root && let Err(e) = solver.state_mut_back(th_end) {
                     break Err(fail(solver, e.to_string(), driver));
                 }
                 let st = solver.state();
                 let (th, mut y) = (st.t, to_time_layout(&st.y.clone_as_vec(), st.t, ti));
                 let t = st.y.get_index(ti);
-                let r = if is_root {
+                let r = if is_time_stop {
                     driver.on_stop(t, &mut y)
                 } else {
                     stats.events += 1;

@@ -231,9 +231,8 @@ unsafe extern "C" fn root_fn(_t: f64, y: sun::N_Vector, g: *mut f64, ud: *mut c_
     // SAFETY: as in `rhs_fn`; `g` has one entry (one root function).
     let cb = unsafe { &*(ud as *const Callbacks) };
     let x = unsafe { std::slice::from_raw_parts(sun::N_VGetArrayPointer(y), cb.n) };
-    let theta = x[cb.engine.layout.crank];
     cb.guarded(|| {
-        unsafe { *g = theta - cb.modes.borrow().theta_next() };
+        unsafe { *g = cb.modes.borrow().event_function(cb.engine, x) };
         0
     })
 }

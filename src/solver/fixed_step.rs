@@ -2,8 +2,10 @@
 //! at a fixed crank-angle step (`--step-deg`), crank angle as the independent variable
 //! (dy/dθ = f/ω, dt/dθ = 1/ω). A step that would cross a crank event is shortened to land on
 //! it, and the march then rejoins the regular grid θ₀ + kΔθ, so cycle boundaries are grid
-//! points. Time stops of the driver (end of the transient) are taken at the first step end
-//! at or after them. No error control: accuracy is set by the step alone.
+//! points. A step in which a delay integral reaches 1 (ignition, a state event) is cut back
+//! to the crossing, found by regula falsi on the step fraction (each trial a shorter RK4
+//! step from the same start). Time stops of the driver (end of the transient) are taken at
+//! the first step end at or after them. No error control: accuracy is set by the step alone.
 
 use super::{Driver, SolverStats};
 use crate::engine::{Engine, Environment, Modes};
@@ -39,6 +41,25 @@ pub fn integrate_fixed_step(
     let (mut k1, mut k2, mut k3, mut k4, mut tmp) =
         (vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n]);
     let mut evals = 0usize;
+    // One classical RK4 step of dθ = dh from (θ, x0) into `x`.
+    let mut rk4 = |theta: f64, x0: &[f64], dh: f64, x: &mut [f64], evals: &mut usize| {
+        f(theta, x0, &mut k1, evals);
+        for i in 0..n {
+            tmp[i] = x0[i] + 0.5 * dh * k1[i];
+        }
+        f(theta + 0.5 * dh, &tmp, &mut k2, evals);
+        for i in 0..n {
+            tmp[i] = x0[i] + 0.5 * dh * k2[i];
+        }
+        f(theta + 0.5 * dh, &tmp, &mut k3, evals);
+        for i in 0..n {
+            tmp[i] = x0[i] + dh * k3[i];
+        }
+        f(theta + dh, &tmp, &mut k4, evals);
+        for i in 0..n {
+            x[i] = x0[i] + dh / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+        }
+    };
     let mut grid_index: u64 = 0;
     let result = loop {
         let t_now = x[ti];
@@ -52,27 +73,46 @@ pub fn integrate_fixed_step(
             next_grid = theta0 + (grid_index + 1) as f64 * h;
         }
         let th_event = modes.borrow().theta_next();
-        let th_end = next_grid.min(th_event);
-        let dh = th_end - theta;
+        let mut th_end = next_grid.min(th_event);
+        let mut dh = th_end - theta;
         // The driver's next time stop, asked before the step changes its bookkeeping.
         let time_stop = driver.next_stop(t_now);
-        f(theta, &x, &mut k1, &mut evals);
-        for i in 0..n {
-            tmp[i] = x[i] + 0.5 * dh * k1[i];
-        }
-        f(theta + 0.5 * dh, &tmp, &mut k2, &mut evals);
-        for i in 0..n {
-            tmp[i] = x[i] + 0.5 * dh * k2[i];
-        }
-        f(theta + 0.5 * dh, &tmp, &mut k3, &mut evals);
-        for i in 0..n {
-            tmp[i] = x[i] + dh * k3[i];
-        }
-        f(th_end, &tmp, &mut k4, &mut evals);
         let x0 = x.clone();
-        for i in 0..n {
-            x[i] += dh / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
-        }
+        rk4(theta, &x0, dh, &mut x, &mut evals);
+        // Ignition inside the step: cut the step back to the crossing of the ignition
+        // function g (regula falsi with the Illinois halving, on the step fraction).
+        let ignites = {
+            let m = modes.borrow();
+            let (g0, g1) = (m.ignition_function(engine, &x0), m.ignition_function(engine, &x));
+            if g0 < 0.0 && g1 >= 0.0 {
+                let (mut lo, mut hi, mut glo, mut ghi) = (0.0, 1.0, g0, g1);
+                let mut a = 1.0;
+                for _ in 0..30 {
+                    a = (lo - glo * (hi - lo) / (ghi - glo)).clamp(lo, hi);
+                    rk4(theta, &x0, a * dh, &mut x, &mut evals);
+                    let g = m.ignition_function(engine, &x);
+                    if g.abs() < 1e-10 {
+                        break;
+                    }
+                    if g < 0.0 {
+                        (lo, glo, ghi) = (a, g, 0.5 * ghi);
+                    } else {
+                        (hi, ghi, glo) = (a, g, 0.5 * glo);
+                    }
+                }
+                // Not converged on the early side: end the step where g ≥ 0, so that the
+                // ignition is never skipped.
+                if m.ignition_function(engine, &x) < -1e-6 {
+                    a = hi;
+                    rk4(theta, &x0, a * dh, &mut x, &mut evals);
+                }
+                dh *= a;
+                th_end = theta + dh;
+                true
+            } else {
+                false
+            }
+        };
         stats.steps += 1;
         // Observe the step with linear interpolation in θ (the legacy codes' output is the
         // step ends; the recorder's grid points fall on them when Δθ divides 1°).
@@ -94,7 +134,7 @@ pub fn integrate_fixed_step(
             let i = y.iter().position(|v| !v.is_finite());
             break Err(driver.failure(x[ti], &y, &vec![0.0; n], "the fixed-step state became non-finite".into(), i));
         }
-        if th_event <= th_end + 1e-12 {
+        if ignites || th_event <= th_end + 1e-12 {
             stats.events += 1;
             if let Err(e) = driver.on_event(x[ti], &mut y) {
                 break Err(e);

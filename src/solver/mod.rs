@@ -277,9 +277,8 @@ pub fn integrate(
             dual_jac_v(engine, env, &m, t, x, v, y, &mut bufx.borrow_mut(), &mut bufy.borrow_mut());
         }
     };
-    let theta_idx = engine.layout.crank;
     let root = |x: &[f64], _p: &[f64], _t: f64, g: &mut [f64]| {
-        g[0] = x[theta_idx] - modes.borrow().theta_next();
+        g[0] = modes.borrow().event_function(engine, x);
     };
     let mut stats =
         SolverStats { method: opts.method.name().into(), rtol: opts.rtol, atol: opts.atol, ..Default::default() };
