@@ -325,8 +325,46 @@ impl Modes {
 
 #[cfg(test)]
 mod tests {
-    use super::next_after;
-    use std::f64::consts::PI;
+    use super::*;
+
+    fn engine() -> Engine {
+        let m = crate::config::model_from_str(crate::config::DEFAULT_MODEL_JSON, "embedded").unwrap();
+        Engine::build(&m, None).unwrap()
+    }
+
+    #[test]
+    fn ignition_is_one_zero_of_the_event_function_per_injection() {
+        let e = engine();
+        let mut y = vec![0.0; e.layout.n];
+        let mut m = Modes::new(&e, 0.0);
+        let th_next = m.theta_next();
+        let ign = |c: usize| e.layout.cyl[c] + cyl::IGN;
+        // No delay integral running: the crank term alone, and −1 for ignition.
+        assert_eq!(m.ignition_function(&e, &y), -1.0);
+        assert_eq!(m.event_function(&e, &y), -th_next);
+        // Cylinder 3 injecting: its integral I decides once I − 1 exceeds θ − θ_next.
+        m.cyl[2].ign_active = true;
+        y[ign(2)] = 0.4;
+        assert_eq!(m.ignition_function(&e, &y), 0.4 - 1.0);
+        y[ign(2)] = 1.0 - 1e-7;
+        assert!(m.event_function(&e, &y) < 0.0);
+        assert!(m.ignitions_due(&e, &y, 1e-6) == vec![2]);
+        assert!(m.ignitions_due(&e, &y, 1e-8).is_empty());
+        // Firing it: burning on, the integral stops, its term leaves the function.
+        y[ign(2)] = 1.0;
+        assert_eq!(m.fire(&e, 2, EventKind::Ign, 0.1, &mut y), None);
+        assert!(m.cyl[2].burning && !m.cyl[2].ign_active);
+        assert_eq!(m.event_function(&e, &y), -th_next);
+        assert!(m.ignitions_due(&e, &y, 1e-6).is_empty());
+        // The next SOI (fuelled: rack at half, 1200 rpm) resets the integral and stops the
+        // burning until the next ignition.
+        y[e.layout.gov + gov::RACK] = 0.5;
+        y[e.layout.crank + 1] = 125.7;
+        let soi = m.cyl[2].next[EventKind::Soi.index()];
+        m.fire(&e, 2, EventKind::Soi, soi, &mut y);
+        assert_eq!(y[ign(2)], 0.0);
+        assert!(!m.cyl[2].burning && m.cyl[2].ign_active);
+    }
 
     #[test]
     fn next_after_wraps_forward_by_cycles() {
