@@ -3,7 +3,7 @@
 //! interpolant between accepted steps.
 
 use crate::engine::layout::{acc, crank, cyl, gov, vol};
-use crate::engine::{Engine, Environment, Modes};
+use crate::engine::{Engine, Environment};
 use crate::units::{rad_s_to_rpm, to_bar, to_deg};
 use serde::Serialize;
 use std::f64::consts::PI;
@@ -44,7 +44,8 @@ pub struct CycleRecord {
     /// Mean friction torque [N m].
     pub friction_torque_nm: f64,
     /// Mean compressor corrected mass flow ṁ √(T01/T_ref)/(p01/p_ref) [kg/s]: the map's
-    /// abscissa, so the cycle can be placed on the compressor map.
+    /// abscissa, so the cycle can be placed on the compressor map. ṁ is the mass the
+    /// compressor delivered in the cycle over the cycle's duration (from `acc.mass_in`).
     pub compressor_flow_kg_s: f64,
     /// Mean compressor total pressure ratio p_hot-side/p01 [-] (the plenum ratio, not the
     /// ratio at which the transient-compressor mechanism reads the map).
@@ -109,15 +110,11 @@ pub fn invariants(e: &Engine, y: &[f64]) -> (f64, f64) {
 /// Compressor operating point at state `y` in map coordinates: (corrected mass flow [kg/s],
 /// pressure ratio [-]). The flow is the one the right-hand side uses (same pressure ratio
 /// correction, same map call), converted back to corrected flow at the filter outlet state.
-fn compressor_map_point(e: &Engine, env: &Environment, modes: &Modes, y: &[f64]) -> (f64, f64) {
-    let l = &e.layout;
-    let cac = e.gas_state(&y[l.cac..], e.v_cac);
+/// Factor from compressor mass flow to corrected flow, √(T01/T_ref)/(p01/p_ref) [-].
+fn flow_correction(e: &Engine, env: &Environment) -> f64 {
     let p1 = env.p_amb - e.tc.filter_dp;
-    let pr_map = e.compressor_pressure_ratio(&cac, p1, y, modes);
-    let flow = e.compressor_flow(y[l.turbo], pr_map, p1, env.t_amb, &crate::turbo::ExtrapCounter::default());
     let comp = &e.compressor;
-    let corrected = flow.mdot * (env.t_amb / comp.t_ref()).sqrt() / (p1 / comp.p_ref());
-    (corrected, cac.p / p1)
+    (env.t_amb / comp.t_ref()).sqrt() / (p1 / comp.p_ref())
 }
 
 /// Accumulates samples of the cycle under way.
@@ -135,7 +132,6 @@ pub struct Recorder {
     pmax_pre: Vec<f64>,
     boost_sum: f64,
     tc_sum: f64,
-    comp_flow_sum: f64,
     comp_pr_sum: f64,
     samples: usize,
     /// Fuel injected per cylinder this cycle [kg] (filled at SOI events).
@@ -169,7 +165,6 @@ impl Recorder {
             pmax_pre: vec![0.0; e.n_cyl],
             boost_sum: 0.0,
             tc_sum: 0.0,
-            comp_flow_sum: 0.0,
             comp_pr_sum: 0.0,
             samples: 0,
             fuel: vec![0.0; e.n_cyl],
@@ -192,14 +187,11 @@ impl Recorder {
     }
 
     /// Observe the step (t0, t1]: sample every whole degree and close cycles at boundaries.
-    /// `env` and `modes` are needed to read the compressor's operating point as the
-    /// right-hand side does.
-    #[allow(clippy::too_many_arguments)]
+    /// `env` gives the compressor inlet state of the cycle's map point.
     pub fn observe(
         &mut self,
         e: &Engine,
         env: &Environment,
-        modes: &Modes,
         t0: f64,
         t1: f64,
         interp: &mut dyn FnMut(f64) -> Vec<f64>,
@@ -219,21 +211,22 @@ impl Recorder {
             for _ in 0..3 {
                 let w = y[l.crank + crank::OMEGA].max(1e-3);
                 let dt = (target - y[l.crank + crank::THETA]) / w;
-                t = (t + dt).clamp(t0, t1);
-                y = interp(t);
+                // Converged: no further interpolation for a correction below 1e-13 s.
                 if dt.abs() < 1e-13 {
                     break;
                 }
+                t = (t + dt).clamp(t0, t1);
+                y = interp(t);
             }
-            self.sample(e, env, modes, t, &y);
+            self.sample(e, env, t, &y);
             if target >= self.next_boundary - 1e-9 {
-                self.close_cycle(e, t, &y);
+                self.close_cycle(e, env, t, &y);
             }
             self.next_grid_deg += 1.0;
         }
     }
 
-    fn sample(&mut self, e: &Engine, env: &Environment, modes: &Modes, t: f64, y: &[f64]) {
+    fn sample(&mut self, e: &Engine, env: &Environment, t: f64, y: &[f64]) {
         let l = &e.layout;
         let th = y[l.crank + crank::THETA];
         let mut pc = Vec::with_capacity(e.n_cyl);
@@ -252,9 +245,8 @@ impl Recorder {
         let im = e.gas_state(&y[l.im..], e.v_im);
         self.boost_sum += im.p;
         self.tc_sum += y[l.turbo];
-        let (flow, pr) = compressor_map_point(e, env, modes, y);
-        self.comp_flow_sum += flow;
-        self.comp_pr_sum += pr;
+        let cac = e.gas_state(&y[l.cac..], e.v_cac);
+        self.comp_pr_sum += cac.p / (env.p_amb - e.tc.filter_dp);
         self.samples += 1;
         if let Some(tr) = &mut self.traces {
             let t_exh = 0.5 * (e.gas_state(&y[l.ex[0]..], e.v_exb).t + e.gas_state(&y[l.ex[1]..], e.v_exb).t);
@@ -273,7 +265,7 @@ impl Recorder {
         }
     }
 
-    fn close_cycle(&mut self, e: &Engine, t: f64, y: &[f64]) {
+    fn close_cycle(&mut self, e: &Engine, env: &Environment, t: f64, y: &[f64]) {
         let l = &e.layout;
         let y0 = &self.boundary_y;
         let dt = t - self.boundary_t;
@@ -307,7 +299,7 @@ impl Recorder {
             pmax_pre_bar: self.pmax_pre.iter().map(|p| to_bar(*p)).collect(),
             energy_rel_error: (e1 - e0) / fuel_energy,
             friction_torque_nm: w_fric / dth,
-            compressor_flow_kg_s: self.comp_flow_sum / n,
+            compressor_flow_kg_s: flow_correction(e, env) * (y[l.acc + acc::M_IN] - y0[l.acc + acc::M_IN]) / dt,
             compressor_pr: self.comp_pr_sum / n,
         });
         self.next_cycle_number += 1;
@@ -319,7 +311,6 @@ impl Recorder {
         }
         self.boost_sum = 0.0;
         self.tc_sum = 0.0;
-        self.comp_flow_sum = 0.0;
         self.comp_pr_sum = 0.0;
         self.samples = 0;
         self.air = 0.0;

@@ -318,7 +318,7 @@ impl Driver for Runner<'_> {
             self.locate_valve_events(t0, t1, interp, &y1);
         }
         let n_before = self.rec.cycles.len();
-        self.rec.observe(&self.sim.engine, &self.sim.env, &self.modes.borrow(), t0, t1, interp, &y1);
+        self.rec.observe(&self.sim.engine, &self.sim.env, t0, t1, interp, &y1);
         // Guard the physical domain after each accepted step, naming the state.
         let e = &self.sim.engine;
         for (i, v) in y1.iter().enumerate() {
