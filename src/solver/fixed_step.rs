@@ -80,7 +80,8 @@ pub fn integrate_fixed_step(
         let x0 = x.clone();
         rk4(theta, &x0, dh, &mut x, &mut evals);
         // Ignition inside the step: cut the step back to the crossing of the ignition
-        // function g (regula falsi with the Illinois halving, on the step fraction).
+        // function g (modified regula falsi on the step fraction: the retained end's value
+        // is halved at every trial, so neither end sticks).
         let ignites = {
             let m = modes.borrow();
             let (g0, g1) = (m.ignition_function(engine, &x0), m.ignition_function(engine, &x));
