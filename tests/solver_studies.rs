@@ -70,6 +70,12 @@ fn bdf_error_falls_monotonically_with_rtol_and_rk4_with_the_step() {
         assert_eq!(r.transient_events, reference.transient_events, "{}", r.label);
     }
     assert!(monotone(&table, Method::Bdf, 1e-6), "BDF error not monotone in rtol");
+    // Event angles (crank events and ignitions, per cylinder and kind) are located within the
+    // solution's error: their error against the reference shrinks with the tolerance.
+    let ev = |label: &str| table.iter().find(|r| r.label == label).map(|r| r.errors.event_deg).unwrap();
+    let (e4, e7) = (ev("bdf rtol 1e-4"), ev("bdf rtol 1e-7"));
+    println!("BDF event-angle error: rtol 1e-4 {e4:.2e} °CA, 1e-7 {e7:.2e} °CA");
+    assert!(e7 < 0.1 * e4 && e7 < 1e-3, "event angles: {e4:e} °CA at rtol 1e-4, {e7:e} °CA at 1e-7");
     let svg = std::env::temp_dir().join(format!("dieselsim_wp_{}.svg", std::process::id()));
     dieselsim::sim::plot::work_precision_svg(&table, true, &svg).expect("plot");
     let text = std::fs::read_to_string(&svg).expect("svg written");

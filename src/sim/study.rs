@@ -64,7 +64,8 @@ pub struct ChannelErrors {
     pub final_droop_rpm: f64,
     /// Cylinder pressure at every °CA (needs traces) [bar].
     pub p_cyl_bar: f64,
-    /// Event angles: largest difference of the located angle of the same event [°CA].
+    /// Event angles: largest difference of the located angle of the same event (cylinder, kind
+    /// and occurrence) [°CA].
     pub event_deg: f64,
     /// Cycles compared (fewer than the reference means the run failed or was cut).
     pub cycles: usize,
