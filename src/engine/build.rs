@@ -349,6 +349,13 @@ fn map_error(file: &str, key: &str, e: MapError) -> ConfigError {
 }
 
 impl Engine {
+    /// The embedded default model (MWM TbRHS 518S), built: the engine of the unit tests.
+    #[cfg(test)]
+    pub(crate) fn embedded_for_tests() -> Self {
+        let m = crate::config::model_from_str(crate::config::DEFAULT_MODEL_JSON, "embedded").unwrap();
+        Self::build(&m, None).unwrap()
+    }
+
     /// Build from a validated model. `model_dir` is the folder of the model file (maps are
     /// found relative to it); `None` for the embedded default model.
     pub fn build(model: &ModelConfig, model_dir: Option<&Path>) -> Result<Self, ConfigError> {

@@ -290,7 +290,7 @@ impl Engine {
         let counter = ExtrapCounter::default();
         let l = &self.layout;
         let cac = self.gas_state(&y[l.cac..], self.v_cac);
-        let p1 = env.p_amb - self.tc.filter_dp;
+        let p1 = self.compressor_inlet_pressure(env);
         let pr = self.compressor_pressure_ratio(&cac, p1, y, modes);
         let _ = self.compressor_flow(y[l.turbo], pr, p1, env.t_amb, &counter);
         for b in 0..2 {
@@ -298,6 +298,11 @@ impl Engine {
             let _ = self.turbine_flow(&ex, env.p_amb + self.tc.backpressure, y[l.turbo], &counter);
         }
         counter
+    }
+
+    /// Compressor inlet total pressure p01 = p_amb − Δp_filter [Pa] (physics.md §9).
+    pub fn compressor_inlet_pressure(&self, env: &Environment) -> f64 {
+        env.p_amb - self.tc.filter_dp
     }
 
     /// Pressure ratio at which the compressor map is read: the plenum ratio, corrected by

@@ -327,14 +327,9 @@ impl Modes {
 mod tests {
     use super::*;
 
-    fn engine() -> Engine {
-        let m = crate::config::model_from_str(crate::config::DEFAULT_MODEL_JSON, "embedded").unwrap();
-        Engine::build(&m, None).unwrap()
-    }
-
     #[test]
     fn ignition_is_one_zero_of_the_event_function_per_injection() {
-        let e = engine();
+        let e = Engine::embedded_for_tests();
         let mut y = vec![0.0; e.layout.n];
         let mut m = Modes::new(&e, 0.0);
         let th_next = m.theta_next();

@@ -105,7 +105,7 @@ impl Engine {
         let mut p_ex = [Port::zero(), Port::zero()];
 
         // ---- compressor (map) feeding the aftercooler hot side
-        let p1 = env.p_amb - self.tc.filter_dp;
+        let p1 = self.compressor_inlet_pressure(env);
         let t1 = env.t_amb;
         let omega_tc = y[l.turbo];
         let pr = self.compressor_pressure_ratio(&cac, p1, y, modes);

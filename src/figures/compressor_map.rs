@@ -139,14 +139,9 @@ impl Figure for CompressorMapFigure {
 mod tests {
     use super::*;
 
-    fn engine() -> Engine {
-        let m = crate::config::model_from_str(crate::config::DEFAULT_MODEL_JSON, "embedded").unwrap();
-        Engine::build(&m, None).unwrap()
-    }
-
     #[test]
     fn map_lines_surge_line_and_trajectory() {
-        let e = engine();
+        let e = Engine::embedded_for_tests();
         let t = Table::parse("cycle,compressor_flow_kg_s,compressor_pr\n0,0.1,1.05\n1,0.2,1.2\n", "c.csv").unwrap();
         let f = CompressorMapFigure::new(&e, &t).unwrap();
         assert_eq!(f.lines.len(), e.compressor.map().speed_lines.len());

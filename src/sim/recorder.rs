@@ -107,12 +107,10 @@ pub fn invariants(e: &Engine, y: &[f64]) -> (f64, f64) {
     (mass, energy)
 }
 
-/// Compressor operating point at state `y` in map coordinates: (corrected mass flow [kg/s],
-/// pressure ratio [-]). The flow is the one the right-hand side uses (same pressure ratio
-/// correction, same map call), converted back to corrected flow at the filter outlet state.
-/// Factor from compressor mass flow to corrected flow, √(T01/T_ref)/(p01/p_ref) [-].
+/// Factor from compressor mass flow to corrected flow, √(T01/T_ref)/(p01/p_ref) [-], at the
+/// filter outlet state (the map's inlet).
 fn flow_correction(e: &Engine, env: &Environment) -> f64 {
-    let p1 = env.p_amb - e.tc.filter_dp;
+    let p1 = e.compressor_inlet_pressure(env);
     let comp = &e.compressor;
     (env.t_amb / comp.t_ref()).sqrt() / (p1 / comp.p_ref())
 }
@@ -246,7 +244,7 @@ impl Recorder {
         self.boost_sum += im.p;
         self.tc_sum += y[l.turbo];
         let cac = e.gas_state(&y[l.cac..], e.v_cac);
-        self.comp_pr_sum += cac.p / (env.p_amb - e.tc.filter_dp);
+        self.comp_pr_sum += cac.p / e.compressor_inlet_pressure(env);
         self.samples += 1;
         if let Some(tr) = &mut self.traces {
             let t_exh = 0.5 * (e.gas_state(&y[l.ex[0]..], e.v_exb).t + e.gas_state(&y[l.ex[1]..], e.v_exb).t);
