@@ -79,40 +79,18 @@ pub fn integrate_fixed_step(
         let time_stop = driver.next_stop(t_now);
         let x0 = x.clone();
         rk4(theta, &x0, dh, &mut x, &mut evals);
-        // Ignition inside the step: cut the step back to the crossing of the ignition
-        // function g (modified regula falsi on the step fraction: the retained end's value
-        // is halved at every trial, so neither end sticks).
+        // Ignition inside the step: cut the step back to the crossing of the ignition function.
         let ignites = {
             let m = modes.borrow();
             let (g0, g1) = (m.ignition_function(engine, &x0), m.ignition_function(engine, &x));
             if g0 < 0.0 && g1 >= 0.0 {
-                let (mut lo, mut hi, mut glo, mut ghi) = (0.0, 1.0, g0, g1);
-                let mut a = 1.0;
-                for _ in 0..30 {
-                    a = (lo - glo * (hi - lo) / (ghi - glo)).clamp(lo, hi);
+                dh *= crossing_fraction(g0, g1, |a| {
                     rk4(theta, &x0, a * dh, &mut x, &mut evals);
-                    let g = m.ignition_function(engine, &x);
-                    if g.abs() < 1e-10 {
-                        break;
-                    }
-                    if g < 0.0 {
-                        (lo, glo, ghi) = (a, g, 0.5 * ghi);
-                    } else {
-                        (hi, ghi, glo) = (a, g, 0.5 * glo);
-                    }
-                }
-                // Not converged on the early side: end the step where g ≥ 0, so that the
-                // ignition is never skipped.
-                if m.ignition_function(engine, &x) < -1e-6 {
-                    a = hi;
-                    rk4(theta, &x0, a * dh, &mut x, &mut evals);
-                }
-                dh *= a;
+                    m.ignition_function(engine, &x)
+                });
                 th_end = theta + dh;
-                true
-            } else {
-                false
             }
+            g0 < 0.0 && g1 >= 0.0
         };
         stats.steps += 1;
         // Observe the step with linear interpolation in θ (the legacy codes' output is the
@@ -153,4 +131,67 @@ pub fn integrate_fixed_step(
     stats.rhs_evals = evals;
     stats.wall_time_s = start.elapsed().as_secs_f64();
     (stats, result)
+}
+
+/// Fraction `a` ∈ (0, 1] of a step at which `g` crosses zero, given `g(0) = g0 < 0 ≤ g1 =
+/// g(1)`; `g_at(a)` redoes the step to `a` and returns g there, and the last call is at the
+/// returned fraction. Regula falsi with the Illinois modification (the end kept twice in a
+/// row has its value halved, so it cannot stick); it stops at |g| < 1e-10. If it has not
+/// converged and stands on the early side, it ends where g ≥ 0, so that the crossing is
+/// never skipped.
+fn crossing_fraction(g0: f64, g1: f64, mut g_at: impl FnMut(f64) -> f64) -> f64 {
+    let (mut lo, mut hi, mut glo, mut ghi) = (0.0, 1.0, g0, g1);
+    let (mut a, mut g) = (1.0, g1);
+    // Which end the last trial replaced: -1 the early one, +1 the late one, 0 none yet.
+    let mut last_side = 0;
+    for _ in 0..60 {
+        a = (lo - glo * (hi - lo) / (ghi - glo)).clamp(lo, hi);
+        g = g_at(a);
+        if g.abs() < 1e-10 {
+            return a;
+        }
+        if g < 0.0 {
+            (lo, glo) = (a, g);
+            if last_side == -1 {
+                ghi *= 0.5;
+            }
+            last_side = -1;
+        } else {
+            (hi, ghi) = (a, g);
+            if last_side == 1 {
+                glo *= 0.5;
+            }
+            last_side = 1;
+        }
+    }
+    if g < -1e-6 {
+        g_at(hi);
+        return hi;
+    }
+    a
+}
+
+#[cfg(test)]
+mod tests {
+    use super::crossing_fraction;
+
+    #[test]
+    fn crossing_fraction_finds_the_zero_and_ends_on_it() {
+        // Linear: found at once.
+        let mut last = f64::NAN;
+        let a = crossing_fraction(-0.3, 0.7, |a| {
+            last = a;
+            a - 0.3
+        });
+        assert!((a - 0.3).abs() < 1e-12 && last == a);
+        // Steep and curved (the delay integral near ignition): within 1e-10 in g.
+        let g = |a: f64| (8.0 * a).exp() - 20.0;
+        let mut trials = 0;
+        let a = crossing_fraction(g(0.0), g(1.0), |a| {
+            trials += 1;
+            g(a)
+        });
+        assert!(g(a).abs() < 1e-10, "g({a}) = {}", g(a));
+        assert!(trials <= 15, "{trials} trials");
+    }
 }
