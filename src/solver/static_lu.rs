@@ -115,6 +115,8 @@ pub struct StaticLu {
     /// Reciprocal pivots.
     inv_diag: Vec<f64>,
     work: Vec<f64>,
+    /// Number of entries of the pattern (length of the value array `factor` reads).
+    n_vals: usize,
 }
 
 impl StaticLu {
@@ -123,6 +125,9 @@ impl StaticLu {
     /// holds each state's typical magnitude (the layout's nominals), for the pivot check.
     pub fn new(n: usize, col_ptr: &[usize], row_idx: &[usize], scale: &[f64]) -> Self {
         assert_eq!(scale.len(), n, "one scale per state");
+        // The unchecked indexing of `factor` and `solve_in_place` relies on these.
+        assert!(col_ptr.len() == n + 1 && col_ptr[n] == row_idx.len(), "column pointers of an n × n pattern");
+        assert!(row_idx.iter().all(|&r| r < n), "row indices below n");
         let perm = amd_order(n, col_ptr, row_idx);
         let scale: Vec<f64> = perm.iter().map(|&old| scale[old].abs().max(f64::MIN_POSITIVE)).collect();
         let inv_scale = scale.iter().map(|v| 1.0 / v).collect();
@@ -207,6 +212,7 @@ impl StaticLu {
             u_val: vec![0.0; nl],
             inv_diag: vec![0.0; n],
             work: vec![0.0; n],
+            n_vals: row_idx.len(),
         }
     }
 
@@ -219,20 +225,26 @@ impl StaticLu {
     /// given to [`Self::new`]). Fails, leaving the factors unusable, at the first pivot below
     /// [`PIVOT_TOL`] times the largest entry under it (or zero, or not finite).
     pub fn factor(&mut self, vals: &[f64]) -> Result<(), PivotFailure> {
-        let x = &mut self.work;
-        for j in 0..self.n {
+        let n = self.n;
+        assert!(vals.len() >= self.n_vals, "fewer values than the pattern has entries");
+        let x = &mut self.work[..n];
+        // SAFETY (every `get_unchecked` below): row indices in `a_row`, `l_idx` and `u_idx` are
+        // below n and value indices in `a_src` are below the pattern's length, all by
+        // construction in `new` (which checks the pattern); x has length n and `vals` was checked
+        // above to cover the pattern.
+        for j in 0..n {
             for e in self.a_ptr[j]..self.a_ptr[j + 1] {
-                x[self.a_row[e]] = vals[self.a_src[e]];
+                unsafe { *x.get_unchecked_mut(*self.a_row.get_unchecked(e)) = *vals.get_unchecked(self.a_src[e]) };
             }
             for p in self.u_ptr[j]..self.u_ptr[j + 1] {
                 let k = self.u_idx[p];
-                let ukj = x[k];
-                x[k] = 0.0;
+                let ukj = unsafe { *x.get_unchecked(k) };
+                unsafe { *x.get_unchecked_mut(k) = 0.0 };
                 self.u_val[p] = ukj;
                 if ukj != 0.0 {
                     let (lo, hi) = (self.l_ptr[k], self.l_ptr[k + 1]);
                     for (&i, &l) in self.l_idx[lo..hi].iter().zip(&self.l_val[lo..hi]) {
-                        x[i] -= l * ukj;
+                        unsafe { *x.get_unchecked_mut(i) -= l * ukj };
                     }
                 }
             }
@@ -250,8 +262,9 @@ impl StaticLu {
             self.inv_diag[j] = inv;
             let (lo, hi) = (self.l_ptr[j], self.l_ptr[j + 1]);
             for (&i, l) in self.l_idx[lo..hi].iter().zip(&mut self.l_val[lo..hi]) {
-                *l = x[i] * inv;
-                x[i] = 0.0;
+                let xi = unsafe { x.get_unchecked_mut(i) };
+                *l = *xi * inv;
+                *xi = 0.0;
             }
         }
         Ok(())
@@ -259,31 +272,35 @@ impl StaticLu {
 
     /// Solve `A x = b` in place (after a successful [`Self::factor`]).
     pub fn solve_in_place(&self, b: &mut [f64], work: &mut [f64]) {
-        let y = work;
-        for (new, &old) in self.perm.iter().enumerate() {
-            y[new] = b[old];
+        let n = self.n;
+        let y = &mut work[..n];
+        for (yn, &old) in y.iter_mut().zip(&self.perm) {
+            *yn = b[old];
         }
-        for j in 0..self.n {
+        for j in 0..n {
             let yj = y[j];
             if yj != 0.0 {
                 let (lo, hi) = (self.l_ptr[j], self.l_ptr[j + 1]);
                 for (&i, &l) in self.l_idx[lo..hi].iter().zip(&self.l_val[lo..hi]) {
-                    y[i] -= l * yj;
+                    // SAFETY: every row index of L and U is below n (built from the permuted
+                    // pattern in `new`, checked there), and y has length n.
+                    unsafe { *y.get_unchecked_mut(i) -= l * yj };
                 }
             }
         }
-        for j in (0..self.n).rev() {
+        for j in (0..n).rev() {
             let zj = y[j] * self.inv_diag[j];
             y[j] = zj;
             if zj != 0.0 {
                 let (lo, hi) = (self.u_ptr[j], self.u_ptr[j + 1]);
                 for (&k, &u) in self.u_idx[lo..hi].iter().zip(&self.u_val[lo..hi]) {
-                    y[k] -= u * zj;
+                    // SAFETY: as above.
+                    unsafe { *y.get_unchecked_mut(k) -= u * zj };
                 }
             }
         }
-        for (new, &old) in self.perm.iter().enumerate() {
-            b[old] = y[new];
+        for (&yn, &old) in y.iter().zip(&self.perm) {
+            b[old] = yn;
         }
     }
 
