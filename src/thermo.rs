@@ -589,31 +589,45 @@ impl GasModel {
     ///   Jacobian never sees a zero derivative); such a T lies outside [150, 6000] K and
     ///   signals a state the caller should reject.
     pub fn temperature_from_u<S: Scalar>(&self, u: S, x: S, t_guess: f64) -> S {
+        self.refined_state(u, x, t_guess).0
+    }
+
+    /// [`GasModel::temperature_from_u`]'s temperature together with h_s and cp at it:
+    /// (T \[K\], h_s [J/kg], cp [J/(kg K)]). h_s and cp come from the f64 root T0 by a
+    /// first-order step, h_s(T) = h_s(T0) + cp(T0) δ and cp(T) = cp(T0) + cp'(T0) δ with
+    /// δ = T − T0: δ's real part is the round-off step (~1e-11 K), so the neglected terms
+    /// are ~1e-22 relative, and its dual part carries dT exactly, so the derivatives are
+    /// those of h_s(T, x) and cp(T, x) at T0 (x enters exactly: the properties are linear in x).
+    fn refined_state<S: Scalar>(&self, u: S, x: S, t_guess: f64) -> (S, S, S) {
         let (u_re, x_re) = (u.re(), x.re());
         if !u_re.is_finite() || !x_re.is_finite() {
-            return c(f64::NAN);
+            let nan = c(f64::NAN);
+            return (nan, nan, nan);
         }
         let t0 = self.solve_t_f64(u_re, x_re, t_guess);
         // At the constant T0 the properties are linear in x: polynomials in f64, x in S.
-        let (h, cp) = self.mix_range(t0).hs_cp_at_fixed_t(t0, x);
+        let range = self.mix_range(t0);
+        let (h, cp) = range.hs_cp_at_fixed_t(t0, x);
         let r = self.r_gas(x);
         let step = (u - (h - r * t0)) / (cp - r);
         // T0 is a root of its own range's polynomial to round-off. If the round-off step
         // crosses T_MID it would land on the other fit, which differs by ~1e-9 relative
         // there (a residual of that size): keep the real part at T0, take only the dual part.
         let crosses = (t0 <= T_MID) != (t0 + step.re() <= T_MID);
-        if crosses && step.re().abs() < 1e-9 { step - step.re() + t0 } else { step + t0 }
+        let step = if crosses && step.re().abs() < 1e-9 { step - step.re() } else { step };
+        let dcp = x * range.slope.dcp_dt(t0) + range.air.dcp_dt(t0);
+        (step + t0, h + cp * step, cp + dcp * step)
     }
 
     /// Temperature, sensible enthalpy and cp of a gas of sensible internal energy `u` [J/kg]
     /// and burned fraction `x` [-]: (T \[K\], h_s(T, x) [J/kg], cp(T, x) [J/(kg K)]), T from
     /// [`GasModel::temperature_from_u`] (same method and edge cases) started at
     /// [`GasModel::t_guess`], h_s and cp at that T as [`GasModel::h_sensible`] and
-    /// [`GasModel::cp`] (physics.md §1.2, §1.5). A pure function of (u, x).
+    /// [`GasModel::cp`] (physics.md §1.2, §1.5), taken by a first-order step from the f64
+    /// root (which agrees with evaluating them at T to round-off, see `refined_state`;
+    /// outside [150, 6000] K it continues them linearly). A pure function of (u, x).
     pub fn state_from_u<S: Scalar>(&self, u: S, x: S) -> (S, S, S) {
-        let t = self.temperature_from_u(u, x, self.t_guess(u.re(), x.re()));
-        let (h, cp) = self.hs_cp(t, x);
-        (t, h, cp)
+        self.refined_state(u, x, self.t_guess(u.re(), x.re()))
     }
 
     /// Starting temperature for the inversion of u_s(T, x) = u \[K\], for `u` [J/kg] and `x` [-]:
@@ -654,12 +668,14 @@ impl GasModel {
         // an unknown end is the clamp bound, which a Newton step may jump to once.
         let (mut lo, mut lo_known) = (T_MIN_INVERSION, false);
         let (mut hi, mut hi_known) = (T_MAX_INVERSION, false);
-        // x is fixed: form both ranges' mixture coefficients once, not in every iteration.
+        // x is fixed: form a range's mixture coefficients once, when the iteration first
+        // needs that range (usually only one is ever needed).
         let r = self.r_gas(x);
-        let poly = [self.mix[0].at(x), self.mix[1].at(x)];
+        let mut poly: [Option<MixPoly<f64>>; 2] = [None, None];
         for _ in 0..MAX_ITER {
             // u_s(T, x) and cv(T, x) [J/kg], [J/(kg K)].
-            let p = &poly[usize::from(t > T_MID)];
+            let range = usize::from(t > T_MID);
+            let p = &*poly[range].get_or_insert_with(|| self.mix[range].at(x));
             let (us, cv) = (p.h(t) - r * t, p.cp(t) - r);
             let f = us - u;
             if !f.is_finite() {
@@ -927,6 +943,32 @@ mod tests {
         }
         println!("dual dT/du, dT/dx vs 1/cv, -(du/dx)/cv: max rel err {worst:.2e}");
         assert!(worst < 1e-9, "{worst}");
+    }
+
+    #[test]
+    fn state_from_u_derivatives_equal_direct_evaluation() {
+        // h_s and cp of state_from_u come from a first-order step off the f64 root; their
+        // values and dual parts must be those of evaluating the polynomials at T itself.
+        let gas = GasModel::diesel();
+        let mut worst: f64 = 0.0;
+        for k in 0..=4 {
+            let x0 = gas.x_stoich() * k as f64 / 4.0;
+            for t in [260.0, 700.0, 998.0, 1003.0, 1800.0, 2900.0] {
+                let u0 = gas.u_sensible(t, x0);
+                for (du, dx) in [(1.0, 0.0), (0.0, 1.0), (0.7, -0.3)] {
+                    let (u, x) = (Dual64::new(u0, du), Dual64::new(x0, dx));
+                    let (tb, h, cp) = gas.state_from_u(u, x);
+                    let (h_direct, cp_direct) = (gas.h_sensible(tb, x), gas.cp(tb, x));
+                    let scale_h = h_direct.re.abs().max(1e3);
+                    worst = worst.max((h.re - h_direct.re).abs() / scale_h);
+                    worst = worst.max((h.eps - h_direct.eps).abs() / h_direct.eps.abs().max(1e-3 * scale_h));
+                    worst = worst.max(rel(cp.re, cp_direct.re));
+                    worst = worst.max((cp.eps - cp_direct.eps).abs() / cp_direct.eps.abs().max(1e-3));
+                }
+            }
+        }
+        println!("state_from_u vs direct h_s, cp (values and dual parts): max rel err {worst:.2e}");
+        assert!(worst < 1e-10, "{worst}");
     }
 
     #[test]

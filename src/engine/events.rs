@@ -54,7 +54,7 @@ impl EventKind {
 }
 
 /// Discrete state of one cylinder.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct CylModes {
     /// Absolute crank angle at which the intake valve opened, while it is open [rad].
     pub iv_open_at: Option<f64>,
@@ -79,7 +79,7 @@ pub struct CylModes {
 }
 
 /// Discrete modes of the whole engine plus the operating-mode switches of the drive loop.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct Modes {
     /// Per cylinder.
     pub cyl: Vec<CylModes>,

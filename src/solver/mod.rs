@@ -14,6 +14,7 @@ pub mod crank_angle;
 #[cfg(feature = "cvode")]
 pub mod cvode;
 pub mod fixed_step;
+pub mod jacobian_cache;
 pub mod sparsity;
 pub mod static_lu;
 
@@ -24,6 +25,7 @@ use diffsol::{
     FaerSparseLU, FaerSparseMat, NalgebraLU, NalgebraMat, OdeBuilder, OdeEquations, OdeSolverMethod,
     OdeSolverStopReason, Op, Vector,
 };
+use jacobian_cache::JacobianCache;
 use serde::Serialize;
 use static_lu::StaticPivotLu;
 use std::cell::RefCell;
@@ -268,13 +270,18 @@ pub fn integrate(
             non_finite.set(Some(i));
         }
     };
+    // diffsol asks for one product per colour of its Jacobian colouring, all at one state:
+    // the cache evaluates them several colours per pass (see `jacobian_cache`).
+    let jac_cache = RefCell::new(JacobianCache::default());
     let jac_v = |x: &[f64], _p: &[f64], t: f64, v: &[f64], y: &mut [f64]| {
         let m = modes.borrow();
         if m.probe_valves_open {
             // Only while the builder probes the sparsity pattern (see `sparsity`).
             sparsity::probe_jac_v(engine, env, &m, t, x, v, y);
         } else {
-            dual_jac_v(engine, env, &m, t, x, v, y, &mut bufx.borrow_mut(), &mut bufy.borrow_mut());
+            jac_cache.borrow_mut().jac_v(engine, env, &m, t, x, v, y, |out| {
+                dual_jac_v(engine, env, &m, t, x, v, out, &mut bufx.borrow_mut(), &mut bufy.borrow_mut())
+            });
         }
     };
     let root = |x: &[f64], _p: &[f64], _t: f64, g: &mut [f64]| {
