@@ -888,6 +888,37 @@ impl Compressor {
         last
     }
 
+    /// Where (`n_corr_rpm` \[rpm\], `pr` [-]) lies on the map, without reading it:
+    /// (ν = N/N_max, PR_map, PR_surge(ν), PR_choke(ν)), the pressure ratios on the map's axis
+    /// (unscaled; see [`Compressor::compressor_point`]), N < 0 taken as 0. Counts in `counter`
+    /// each way the point lies outside the map (below or above its speed range, left of
+    /// surge, right of choke).
+    fn map_position<S: Scalar>(&self, n_corr_rpm: S, pr: S, counter: &ExtrapCounter) -> (S, S, S, S) {
+        let n = if n_corr_rpm.re() > 0.0 { n_corr_rpm } else { c(0.0) };
+        let nu = n / self.n_max_rpm;
+        if nu.re() < self.nu[0] {
+            bump(&counter.below_min_speed);
+        } else if nu.re() > 1.0 {
+            bump(&counter.above_max_speed);
+        }
+        let pr_map = (pr - 1.0) / self.scale.pr + 1.0;
+        let pr_s = self.pr_at(nu, On::Surge);
+        let pr_c = self.pr_at(nu, On::Choke);
+        if pr_map.re() > pr_s.re() * (1.0 + 1e-12) {
+            bump(&counter.left_of_surge);
+        } else if pr_map.re() < pr_c.re() * (1.0 - 1e-12) {
+            bump(&counter.right_of_choke);
+        }
+        (nu, pr_map, pr_s, pr_c)
+    }
+
+    /// Count in `counter` the ways the point (`n_corr_rpm` \[rpm\], `pr` [-]) lies outside
+    /// the map, as [`Compressor::compressor_point`] would, without inverting the map for the
+    /// flow.
+    pub fn count_extrapolation(&self, n_corr_rpm: f64, pr: f64, counter: &ExtrapCounter) {
+        let _ = self.map_position(n_corr_rpm, pr, counter);
+    }
+
     /// Compressor map look-up: corrected mass flow and isentropic efficiency at corrected
     /// speed `n_corr_rpm` \[rpm\] and total-to-total pressure ratio `pr` = p02/p01 [-].
     ///
@@ -909,31 +940,16 @@ impl Compressor {
     /// [`MapScale`]: the map is read at PR_map = 1 + (PR − 1)/scale.pr, ṁ × scale.flow,
     /// η × scale.eta; η ≥ [`ETA_C_MIN`].
     pub fn compressor_point<S: Scalar>(&self, n_corr_rpm: S, pr: S, counter: &ExtrapCounter) -> CompressorPoint<S> {
-        let n = if n_corr_rpm.re() > 0.0 { n_corr_rpm } else { c(0.0) };
-        let nu = n / self.n_max_rpm;
-        if nu.re() < self.nu[0] {
-            bump(&counter.below_min_speed);
-        } else if nu.re() > 1.0 {
-            bump(&counter.above_max_speed);
-        }
-        let pr_map = (pr - 1.0) / self.scale.pr + 1.0;
-        let pr_s = self.pr_at(nu, On::Surge);
-        let pr_c = self.pr_at(nu, On::Choke);
+        let (nu, pr_map, pr_s, pr_c) = self.map_position(n_corr_rpm, pr, counter);
         let nu0 = self.nu[0];
         let nu0_4 = nu0.powi(4);
         let k_pass = c::<S>(K_PASSAGE * nu0_4) / (nu.powi(4) + nu0_4);
         let (m, eta) = if pr_map.re() >= pr_s.re() {
-            if pr_map.re() > pr_s.re() * (1.0 + 1e-12) {
-                bump(&counter.left_of_surge);
-            }
             let (m_s, _, eta_s) = self.line_point(nu, On::Surge);
             let dp_so = floor_re(pr_s - 1.0, 0.0) * SURGE_SHUTOFF_FRAC + DPR_MIN;
             let k = m_s / dp_so + k_pass;
             (m_s - k * (pr_map - pr_s), eta_s)
         } else if pr_map.re() <= pr_c.re() {
-            if pr_map.re() < pr_c.re() * (1.0 - 1e-12) {
-                bump(&counter.right_of_choke);
-            }
             let (m_c, _, eta_c) = self.line_point(nu, On::Choke);
             let dp_ch = floor_re(pr_c - 1.0, 0.0) * CHOKE_DROP_FRAC + DPR_MIN;
             let k = m_c / dp_ch + k_pass;

@@ -150,7 +150,7 @@ impl Engine {
     ) -> CompressorFlow<S> {
         let comp = &self.compressor;
         let theta = t1 / comp.t_ref();
-        let n_corr = omega_tc * (30.0 / PI) / theta.sqrt();
+        let n_corr = self.compressor_corrected_speed(omega_tc, t1);
         let pt = comp.compressor_point(n_corr, pr, counter);
         let mdot = pt.mdot_corr * (p1 / comp.p_ref() / theta.sqrt());
         let gamma = self.gas.gamma(c::<S>(t1), S::zero());
@@ -292,12 +292,20 @@ impl Engine {
         let cac = self.gas_state(&y[l.cac..], self.v_cac);
         let p1 = self.compressor_inlet_pressure(env);
         let pr = self.compressor_pressure_ratio(&cac, p1, y, modes);
-        let _ = self.compressor_flow(y[l.turbo], pr, p1, env.t_amb, &counter);
+        // Only where the point lies matters here, not the flow (no map inversion).
+        let n_corr = self.compressor_corrected_speed(y[l.turbo], env.t_amb);
+        self.compressor.count_extrapolation(n_corr, pr, &counter);
         for b in 0..2 {
             let ex = self.gas_state(&y[l.ex[b]..], self.v_exb);
             let _ = self.turbine_flow(&ex, env.p_amb + self.tc.backpressure, y[l.turbo], &counter);
         }
         counter
+    }
+
+    /// Corrected compressor speed N_corr = ω (30/π)/sqrt(T1/T_ref) \[rpm\] from the shaft
+    /// speed ω [rad/s] and the inlet temperature T1 \[K\] (physics.md §9.1).
+    pub fn compressor_corrected_speed<S: Scalar>(&self, omega_tc: S, t1: f64) -> S {
+        omega_tc * (30.0 / PI) / (t1 / self.compressor.t_ref()).sqrt()
     }
 
     /// Compressor inlet total pressure p01 = p_amb − Δp_filter [Pa] (physics.md §9).

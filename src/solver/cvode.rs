@@ -129,6 +129,8 @@ struct Callbacks<'a> {
     /// Dual-number scratch of the J·v products.
     xd: RefCell<Vec<Dual64>>,
     yd: RefCell<Vec<Dual64>>,
+    /// Products of several colours per right-hand-side pass (see `jacobian_cache`).
+    jac_cache: RefCell<super::jacobian_cache::JacobianCache>,
     /// Seed and product of one colour.
     v: RefCell<Vec<f64>>,
     jv: RefCell<Vec<f64>>,
@@ -157,10 +159,14 @@ impl Callbacks<'_> {
         }
     }
 
-    /// The exact J·v by forward-mode AD, as in `integrate`'s `jac_v` closure.
+    /// The exact J·v by forward-mode AD, as in `integrate`'s `jac_v` closure (through the same
+    /// colour-batching cache).
     fn jac_v(&self, t: f64, x: &[f64], v: &[f64], out: &mut [f64]) {
-        let (mut xd, mut yd) = (self.xd.borrow_mut(), self.yd.borrow_mut());
-        super::dual_jac_v(self.engine, self.env, &self.modes.borrow(), t, x, v, out, &mut xd, &mut yd);
+        let modes = self.modes.borrow();
+        self.jac_cache.borrow_mut().jac_v(self.engine, self.env, &modes, t, x, v, out, |out| {
+            let (mut xd, mut yd) = (self.xd.borrow_mut(), self.yd.borrow_mut());
+            super::dual_jac_v(self.engine, self.env, &modes, t, x, v, out, &mut xd, &mut yd)
+        });
         self.jac_v_evals.set(self.jac_v_evals.get() + 1);
     }
 
@@ -534,6 +540,7 @@ pub fn integrate_cvode(
         pattern: ColouredPattern::from_columns(vec![Vec::new(); n]),
         xd: RefCell::new(vec![Dual64::from(0.0); n]),
         yd: RefCell::new(vec![Dual64::from(0.0); n]),
+        jac_cache: RefCell::new(Default::default()),
         v: RefCell::new(vec![0.0; n]),
         jv: RefCell::new(vec![0.0; n]),
         non_finite: Cell::new(None),
