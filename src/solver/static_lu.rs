@@ -12,9 +12,11 @@
 //! - **Order.** AMD on the pattern of `A + Aᵀ` (faer's `amd::order`), applied symmetrically.
 //! - **Pivots.** The diagonal of the permuted matrix. As `c → 0` the Newton matrix tends to
 //!   the identity, so its diagonal is the natural pivot.
-//! - **Symbolic factorisation, once.** The filled pattern of `L` comes from the elimination
-//!   tree of the symmetric pattern, and `U` has the transposed pattern, a superset of the
-//!   unsymmetric fill for any values.
+//! - **Symbolic factorisation, once.** The exact structural fill of the unsymmetric pattern
+//!   under diagonal pivots, by eliminating the pattern as booleans (bitset rows, O(n³/64)):
+//!   valid for any values. On the MWM Newton matrix (1261 entries) L + U hold 494 + 709
+//!   entries off the diagonal, against 814 + 814 with the fill of the symmetrised pattern
+//!   (elimination tree of A + Aᵀ) used before.
 //! - **Numeric factorisation.** A left-looking sweep over that fixed pattern: no search, no
 //!   reach, no allocation.
 //! - **Pivot check.** Each pivot must be at least [`PIVOT_TOL`] times the largest entry below
@@ -23,7 +25,8 @@
 //!   pivots unchanged). Where it fails, the adapter [`StaticPivotLu`] factorises that matrix
 //!   with faer's partial-pivoting LU instead: a weak diagonal pivot is never used.
 //!
-//! Measured: 1924 entries in L + U, about 20 µs per numeric LU in the profile. The default
+//! Measured (with the symmetrised fill): 1924 entries in L + U, about 20 µs per numeric LU
+//! in the profile. The default
 //! 20 s job took 12.68 and 12.64 s against 18.21 and 17.90 s with faer's LU, run alternately,
 //! with the same steps. No factorisation fell back in the default job, the speed test, the
 //! 10→95 % test, the SAE 50 at 30 °C run or the 1–16-cylinder scaling study.
@@ -148,54 +151,45 @@ impl StaticLu {
                 a_row.push(inv[row_idx[e]]);
             }
         }
-        // Symmetrised permuted pattern, strictly below the diagonal, by column.
-        let mut below: Vec<Vec<usize>> = vec![Vec::new(); n];
+        // Exact structural fill of LU with diagonal pivots: eliminate the permuted pattern as
+        // booleans (rows as bitsets), row i taking row k's entries right of k wherever
+        // (i, k) is set. No numerical cancellation is assumed, so the fill holds for any values.
+        let words = n.div_ceil(64);
+        let mut pat = vec![0u64; n * words];
+        let set = |pat: &mut [u64], i: usize, j: usize| pat[i * words + j / 64] |= 1 << (j % 64);
+        let get = |pat: &[u64], i: usize, j: usize| pat[i * words + j / 64] >> (j % 64) & 1 == 1;
         for j in 0..n {
             for &i in &a_row[a_ptr[j]..a_ptr[j + 1]] {
-                if i > j {
-                    below[j].push(i);
-                } else if i < j {
-                    below[i].push(j);
+                set(&mut pat, i, j);
+            }
+        }
+        for k in 0..n {
+            for i in k + 1..n {
+                if get(&pat, i, k) {
+                    // Row k's entries right of the diagonal (those left of it are L's, and
+                    // row k's words before k/64 hold only columns < k).
+                    for w in k / 64..words {
+                        let mut bits = pat[k * words + w];
+                        if w == k / 64 {
+                            bits &= u64::MAX.checked_shl(k as u32 % 64 + 1).unwrap_or(0);
+                        }
+                        pat[i * words + w] |= bits;
+                    }
                 }
             }
         }
-        // Column j of L: its own entries below the diagonal and those of its children in the
-        // elimination tree (a child's parent is the first row below its diagonal).
-        let mut l_cols: Vec<Vec<usize>> = vec![Vec::new(); n];
-        let mut children: Vec<Vec<usize>> = vec![Vec::new(); n];
-        let mut mark = vec![usize::MAX; n];
-        for j in 0..n {
-            let mut col = Vec::new();
-            for &i in below[j].iter().chain(children[j].iter().flat_map(|&c| l_cols[c].iter())) {
-                if i > j && mark[i] != j {
-                    mark[i] = j;
-                    col.push(i);
-                }
-            }
-            col.sort_unstable();
-            if let Some(&parent) = col.first() {
-                children[parent].push(j);
-            }
-            l_cols[j] = col;
-        }
+        // L by columns (rows ascending) and U by columns (rows ascending).
         let mut l_ptr = vec![0; n + 1];
         let mut l_idx = Vec::new();
-        let mut u_cols: Vec<Vec<usize>> = vec![Vec::new(); n];
-        for (k, col) in l_cols.iter().enumerate() {
-            l_idx.extend_from_slice(col);
-            l_ptr[k + 1] = l_idx.len();
-            // Ascending k, so every U column comes out sorted.
-            for &j in col {
-                u_cols[j].push(k);
-            }
-        }
         let mut u_ptr = vec![0; n + 1];
-        let mut u_idx = Vec::with_capacity(l_idx.len());
-        for (j, col) in u_cols.iter().enumerate() {
-            u_idx.extend_from_slice(col);
+        let mut u_idx = Vec::new();
+        for j in 0..n {
+            l_idx.extend((j + 1..n).filter(|&i| get(&pat, i, j)));
+            l_ptr[j + 1] = l_idx.len();
+            u_idx.extend((0..j).filter(|&k| get(&pat, k, j)));
             u_ptr[j + 1] = u_idx.len();
         }
-        let nl = l_idx.len();
+        let (nl, nu) = (l_idx.len(), u_idx.len());
         Self {
             n,
             perm,
@@ -209,7 +203,7 @@ impl StaticLu {
             l_val: vec![0.0; nl],
             u_ptr,
             u_idx,
-            u_val: vec![0.0; nl],
+            u_val: vec![0.0; nu],
             inv_diag: vec![0.0; n],
             work: vec![0.0; n],
             n_vals: row_idx.len(),
