@@ -668,14 +668,17 @@ impl GasModel {
         // an unknown end is the clamp bound, which a Newton step may jump to once.
         let (mut lo, mut lo_known) = (T_MIN_INVERSION, false);
         let (mut hi, mut hi_known) = (T_MAX_INVERSION, false);
-        // x is fixed: form a range's mixture coefficients once, when the iteration first
-        // needs that range (usually only one is ever needed).
+        // x is fixed: form the mixture coefficients of T's range once, and again only when
+        // an iterate crosses into the other range.
         let r = self.r_gas(x);
-        let mut poly: [Option<MixPoly<f64>>; 2] = [None, None];
+        let mut range = usize::from(t > T_MID);
+        let mut p = self.mix[range].at(x);
         for _ in 0..MAX_ITER {
             // u_s(T, x) and cv(T, x) [J/kg], [J/(kg K)].
-            let range = usize::from(t > T_MID);
-            let p = &*poly[range].get_or_insert_with(|| self.mix[range].at(x));
+            if usize::from(t > T_MID) != range {
+                range = 1 - range;
+                p = self.mix[range].at(x);
+            }
             let (us, cv) = (p.h(t) - r * t, p.cp(t) - r);
             let f = us - u;
             if !f.is_finite() {
