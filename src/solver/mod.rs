@@ -489,11 +489,19 @@ where
     S: OdeSolverMethod<'a, Eqn>,
 {
     let failed = RefCell::new(None::<String>);
-    let mut interp = |t: f64| match solver.interpolate(t) {
-        Ok(v) => v.clone_as_vec(),
-        Err(e) => {
-            failed.borrow_mut().get_or_insert_with(|| format!("interpolation at t = {t} s failed: {e}"));
-            solver.state().y.clone_as_vec()
+    // At the solver's own time the state is the interpolant's value: no interpolation (the
+    // drivers ask for the step's end once per step).
+    let t_state = solver.state().t;
+    let mut interp = |t: f64| {
+        if t == t_state {
+            return solver.state().y.clone_as_vec();
+        }
+        match solver.interpolate(t) {
+            Ok(v) => v.clone_as_vec(),
+            Err(e) => {
+                failed.borrow_mut().get_or_insert_with(|| format!("interpolation at t = {t} s failed: {e}"));
+                solver.state().y.clone_as_vec()
+            }
         }
     };
     driver.observe(t0, t1, &mut interp)?;
