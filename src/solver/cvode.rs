@@ -20,7 +20,6 @@ use super::sparsity::probe_columns;
 use super::{Driver, Independent, SolverOptions, SolverStats};
 use crate::engine::{Engine, Environment, Modes};
 use crate::error::SimError;
-use crate::scalar::Dual64;
 use std::cell::{Cell, RefCell};
 use std::ffi::{CStr, c_char, c_int, c_long, c_void};
 use std::marker::PhantomData;
@@ -126,9 +125,6 @@ struct Callbacks<'a> {
     modes: &'a RefCell<Modes>,
     n: usize,
     pattern: ColouredPattern,
-    /// Dual-number scratch of the J·v products.
-    xd: RefCell<Vec<Dual64>>,
-    yd: RefCell<Vec<Dual64>>,
     /// Products of several colours per right-hand-side pass (see `jacobian_cache`).
     jac_cache: RefCell<super::jacobian_cache::JacobianCache>,
     /// Seed and product of one colour.
@@ -162,11 +158,7 @@ impl Callbacks<'_> {
     /// The exact J·v by forward-mode AD, as in `integrate`'s `jac_v` closure (through the same
     /// colour-batching cache).
     fn jac_v(&self, t: f64, x: &[f64], v: &[f64], out: &mut [f64]) {
-        let modes = self.modes.borrow();
-        self.jac_cache.borrow_mut().jac_v(self.engine, self.env, &modes, t, x, v, out, |out| {
-            let (mut xd, mut yd) = (self.xd.borrow_mut(), self.yd.borrow_mut());
-            super::dual_jac_v(self.engine, self.env, &modes, t, x, v, out, &mut xd, &mut yd)
-        });
+        self.jac_cache.borrow_mut().jac_v(self.engine, self.env, &self.modes.borrow(), t, x, v, out);
         self.jac_v_evals.set(self.jac_v_evals.get() + 1);
     }
 
@@ -538,8 +530,6 @@ pub fn integrate_cvode(
         modes,
         n,
         pattern: ColouredPattern::from_columns(vec![Vec::new(); n]),
-        xd: RefCell::new(vec![Dual64::from(0.0); n]),
-        yd: RefCell::new(vec![Dual64::from(0.0); n]),
         jac_cache: RefCell::new(Default::default()),
         v: RefCell::new(vec![0.0; n]),
         jv: RefCell::new(vec![0.0; n]),

@@ -83,14 +83,15 @@ pub fn integrate_fixed_step(
         let ignites = {
             let m = modes.borrow();
             let (g0, g1) = (m.ignition_function(engine, &x0), m.ignition_function(engine, &x));
-            if g0 < 0.0 && g1 >= 0.0 {
+            let crosses = g0 < 0.0 && g1 >= 0.0;
+            if crosses {
                 dh *= crossing_fraction(g0, g1, |a| {
                     rk4(theta, &x0, a * dh, &mut x, &mut evals);
                     m.ignition_function(engine, &x)
                 });
                 th_end = theta + dh;
             }
-            g0 < 0.0 && g1 >= 0.0
+            crosses
         };
         stats.steps += 1;
         // Observe the step with linear interpolation in θ (the legacy codes' output is the

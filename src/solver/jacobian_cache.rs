@@ -17,6 +17,7 @@
 //! directly, and a new 0/1 vector is learnt for the next state.
 
 use crate::engine::{Engine, Environment, Modes};
+use crate::scalar::Dual64;
 use nalgebra::{Const, U1};
 use num_dual::{Derivative, DualSVec64};
 
@@ -41,10 +42,11 @@ pub struct JacobianCache {
     /// Scratch for the wide evaluation.
     xw: Vec<Wide>,
     yw: Vec<Wide>,
-    /// Right-hand-side passes made and products served (statistics).
-    pub passes: usize,
-    /// Products served from the cache.
-    pub served: usize,
+    /// Scratch for a single-tangent product.
+    xd: Vec<Dual64>,
+    yd: Vec<Dual64>,
+    /// Products served from the cache (checked by the tests).
+    served: usize,
 }
 
 /// The columns where `v` is 1, if every entry of `v` is exactly 0 or 1 (and at least one is 1).
@@ -61,8 +63,8 @@ fn indicator_columns(v: &[f64]) -> Option<Vec<usize>> {
 }
 
 impl JacobianCache {
-    /// `out = J(x, t)·v` under `modes`. `direct` evaluates one product the plain way
-    /// (`dual_jac_v`); it is used for vectors that are not a learnt colour.
+    /// `out = J(x, t)·v` under `modes`. A vector that is not a learnt colour is evaluated
+    /// the plain way (`dual_jac_v`, one tangent).
     #[allow(clippy::too_many_arguments)] // the right-hand side's arguments plus the product's
     pub fn jac_v(
         &mut self,
@@ -73,10 +75,9 @@ impl JacobianCache {
         x: &[f64],
         v: &[f64],
         out: &mut [f64],
-        direct: impl FnOnce(&mut [f64]),
     ) {
         let Some(cols) = indicator_columns(v) else {
-            direct(out);
+            self.direct(engine, env, modes, t, x, v, out);
             return;
         };
         let same_key = self.t == t && self.x == x && self.modes.as_ref() == Some(modes);
@@ -95,9 +96,26 @@ impl JacobianCache {
             self.served += 1;
             return;
         }
-        direct(out);
+        self.direct(engine, env, modes, t, x, v, out);
         self.colours.push(cols);
         self.products.push(Some(out.to_vec()));
+    }
+
+    /// One single-tangent product, `super::dual_jac_v` on this cache's scratch.
+    #[allow(clippy::too_many_arguments)] // as `jac_v`
+    fn direct(
+        &mut self,
+        engine: &Engine,
+        env: &Environment,
+        modes: &Modes,
+        t: f64,
+        x: &[f64],
+        v: &[f64],
+        out: &mut [f64],
+    ) {
+        self.xd.resize(x.len(), Dual64::from(0.0));
+        self.yd.resize(x.len(), Dual64::from(0.0));
+        super::dual_jac_v(engine, env, modes, t, x, v, out, &mut self.xd, &mut self.yd);
     }
 
     /// Evaluate every learnt colour at (x, t), [`LANES`] per pass.
@@ -116,7 +134,6 @@ impl JacobianCache {
                 }
             }
             engine.rhs(env, modes, t, &self.xw, &mut self.yw);
-            self.passes += 1;
             for (lane, k) in (first..last).enumerate() {
                 let p = self.products[k].get_or_insert_with(|| vec![0.0; n]);
                 for (o, y) in p.iter_mut().zip(&self.yw) {
@@ -135,7 +152,6 @@ fn lane_value(eps: &Derivative<f64, Const<LANES>, U1>, lane: usize) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::scalar::Dual64;
 
     #[test]
     fn indicator_columns_accepts_only_0_1_vectors() {
@@ -180,7 +196,7 @@ mod tests {
                     let mut v = vec![0.0; n];
                     cols.iter().for_each(|&j| v[j] = 1.0);
                     let mut out = vec![0.0; n];
-                    cache.jac_v(engine, env, &modes, 0.0, x, &v, &mut out, |o| o.copy_from_slice(&direct(x, &v)));
+                    cache.jac_v(engine, env, &modes, 0.0, x, &v, &mut out);
                     let want = direct(x, &v);
                     for (i, (a, b)) in out.iter().zip(&want).enumerate() {
                         assert!(a == b || (a.is_nan() && b.is_nan()), "row {i}: {a} vs {b}");
@@ -194,7 +210,7 @@ mod tests {
         // A non-0/1 vector is passed through.
         let v: Vec<f64> = (0..n).map(|i| (i % 3) as f64 * 0.5).collect();
         let mut out = vec![0.0; n];
-        cache.jac_v(engine, env, &modes, 0.0, &y0, &v, &mut out, |o| o.copy_from_slice(&direct(&y0, &v)));
+        cache.jac_v(engine, env, &modes, 0.0, &y0, &v, &mut out);
         assert_eq!(out, direct(&y0, &v));
     }
 }

@@ -257,8 +257,6 @@ pub fn integrate(
     let n = y0.len();
     let start = Instant::now();
     let atol: Vec<f64> = engine.layout.nominal.iter().map(|v| v * opts.atol).collect();
-    let bufx = RefCell::new(vec![Dual64::from(0.0); n]);
-    let bufy = RefCell::new(vec![Dual64::from(0.0); n]);
     // The first state whose rate came out non-finite in any evaluation (trial states
     // included): the name a failure report gives when the solver gives up.
     let non_finite = std::cell::Cell::new(None::<usize>);
@@ -279,9 +277,7 @@ pub fn integrate(
             // Only while the builder probes the sparsity pattern (see `sparsity`).
             sparsity::probe_jac_v(engine, env, &m, t, x, v, y);
         } else {
-            jac_cache.borrow_mut().jac_v(engine, env, &m, t, x, v, y, |out| {
-                dual_jac_v(engine, env, &m, t, x, v, out, &mut bufx.borrow_mut(), &mut bufy.borrow_mut())
-            });
+            jac_cache.borrow_mut().jac_v(engine, env, &m, t, x, v, y);
         }
     };
     let root = |x: &[f64], _p: &[f64], _t: f64, g: &mut [f64]| {
