@@ -17,8 +17,13 @@
 //!   valid for any values. On the MWM Newton matrix (1261 entries) L + U hold 494 + 709
 //!   entries off the diagonal, against 814 + 814 with the fill of the symmetrised pattern
 //!   (elimination tree of A + Aᵀ) used before.
-//! - **Numeric factorisation.** A left-looking sweep over that fixed pattern: no search, no
-//!   reach, no allocation.
+//! - **Numeric factorisation.** A left-looking elimination compiled once into a list of
+//!   updates `f[t] −= f[l]·f[u]` over the factor's value slots (3247 updates on the MWM
+//!   Newton matrix): no search, no reach, no scatter, no allocation. The solves are one flat
+//!   loop per triangle over (row, column, value) entries. Measured by instruction count on
+//!   1 s of the default transient (callgrind): 628M → 416M in 32294 solves (19.4k → 12.9k
+//!   per solve), the whole run 3.704e9 → 3.485e9 (−5.9 %), the same steps; the results move
+//!   by round-off (≤ 5e-11 relative per cycle).
 //! - **Pivot check.** Each pivot must be at least [`PIVOT_TOL`] times the largest entry below
 //!   it in its column of `D⁻¹ A D`, D the states' nominal magnitudes (threshold partial
 //!   pivoting's acceptance test, made in the states' own units: the similarity leaves the
@@ -91,6 +96,13 @@ pub struct PivotFailure {
 }
 
 /// Static-pivot sparse LU of a fixed-pattern `n × n` matrix given in compressed columns.
+///
+/// Everything that depends only on the pattern is worked out once in [`Self::new`]: where
+/// each matrix entry lands among the factor's values, and the list of elimination updates
+/// `f[t] −= f[l]·f[u]` in left-looking order. A factorisation then runs that list, and a
+/// solve runs one flat loop per triangle. Why flat: the factors have about 8 entries per
+/// column on the MWM, so the per-column loop set-up of a column-by-column sweep cost as much
+/// as the arithmetic (19.4k instructions per solve before, for 1355 entries).
 #[derive(Debug, Clone)]
 pub struct StaticLu {
     n: usize,
@@ -101,23 +113,29 @@ pub struct StaticLu {
     scale: Vec<f64>,
     /// Its reciprocal (set-up work, so the factorisation only multiplies).
     inv_scale: Vec<f64>,
-    /// For each permuted column, the range in `a_src`/`a_row` of the matrix entries it holds.
-    a_ptr: Vec<usize>,
-    /// Index of the entry in the matrix's value array.
-    a_src: Vec<usize>,
-    /// Its permuted row.
-    a_row: Vec<usize>,
-    /// Strict lower factor by columns (rows ascending), unit diagonal implied.
+    /// Slot in `f` of each entry of the matrix's value array.
+    a_slot: Vec<u32>,
+    /// Elimination updates `f[t] −= f[l] · f[u]` as `[t, l, u]`, column after column.
+    ops: Vec<[u32; 3]>,
+    /// Range of each permuted column's updates in `ops`.
+    ops_ptr: Vec<usize>,
+    /// Factor values: the strict lower factor L by columns (`[0, nl)`, unit diagonal
+    /// implied), then the strict upper factor by columns (`[nl, nl + nu)`), then the pivots
+    /// (`[nl + nu, nl + nu + n)`). After [`Self::factor`] each upper column j is divided by
+    /// its pivot (Û = U D⁻¹, so the upper factor is (I + Û) D).
+    f: Vec<f64>,
+    /// Range of each column's entries in L's part of `f`.
     l_ptr: Vec<usize>,
-    l_idx: Vec<usize>,
-    l_val: Vec<f64>,
-    /// Strict upper factor by columns (rows ascending).
+    /// Row and column of each L entry.
+    l_row: Vec<u32>,
+    l_col: Vec<u32>,
+    /// Range of each column's entries in the upper part (offsets from `nl`).
     u_ptr: Vec<usize>,
-    u_idx: Vec<usize>,
-    u_val: Vec<f64>,
+    /// Row and column of each upper entry.
+    u_row: Vec<u32>,
+    u_col: Vec<u32>,
     /// Reciprocal pivots.
     inv_diag: Vec<f64>,
-    work: Vec<f64>,
     /// Number of entries of the pattern (length of the value array `factor` reads).
     n_vals: usize,
 }
@@ -128,7 +146,7 @@ impl StaticLu {
     /// holds each state's typical magnitude (the layout's nominals), for the pivot check.
     pub fn new(n: usize, col_ptr: &[usize], row_idx: &[usize], scale: &[f64]) -> Self {
         assert_eq!(scale.len(), n, "one scale per state");
-        // The unchecked indexing of `factor` and `solve_in_place` relies on these.
+        // The unchecked indexing of `factor` and the solves relies on these.
         assert!(col_ptr.len() == n + 1 && col_ptr[n] == row_idx.len(), "column pointers of an n × n pattern");
         assert!(row_idx.iter().all(|&r| r < n), "row indices below n");
         let perm = amd_order(n, col_ptr, row_idx);
@@ -138,17 +156,11 @@ impl StaticLu {
         for (new, &old) in perm.iter().enumerate() {
             inv[old] = new;
         }
-        // Entries of A by permuted column.
-        let mut a_ptr = vec![0; n + 1];
-        for new in 0..n {
-            a_ptr[new + 1] = a_ptr[new] + (col_ptr[perm[new] + 1] - col_ptr[perm[new]]);
-        }
-        let mut a_src = Vec::with_capacity(row_idx.len());
-        let mut a_row = Vec::with_capacity(row_idx.len());
-        for &old in &perm {
+        // Permuted position (row, column) of each entry of the value array.
+        let mut a_pos = vec![(0, 0); row_idx.len()];
+        for old in 0..n {
             for e in col_ptr[old]..col_ptr[old + 1] {
-                a_src.push(e);
-                a_row.push(inv[row_idx[e]]);
+                a_pos[e] = (inv[row_idx[e]], inv[old]);
             }
         }
         // Exact structural fill of LU with diagonal pivots: eliminate the permuted pattern as
@@ -158,10 +170,8 @@ impl StaticLu {
         let mut pat = vec![0u64; n * words];
         let set = |pat: &mut [u64], i: usize, j: usize| pat[i * words + j / 64] |= 1 << (j % 64);
         let get = |pat: &[u64], i: usize, j: usize| pat[i * words + j / 64] >> (j % 64) & 1 == 1;
-        for j in 0..n {
-            for &i in &a_row[a_ptr[j]..a_ptr[j + 1]] {
-                set(&mut pat, i, j);
-            }
+        for &(i, j) in &a_pos {
+            set(&mut pat, i, j);
         }
         for k in 0..n {
             for i in k + 1..n {
@@ -190,29 +200,90 @@ impl StaticLu {
             u_ptr[j + 1] = u_idx.len();
         }
         let (nl, nu) = (l_idx.len(), u_idx.len());
+        let n_slots = nl + nu + n;
+        assert!(n_slots < u32::MAX as usize, "factor too large for 32-bit slots");
+        let col_of = |ptr: &[usize], len: usize| -> Vec<u32> {
+            let mut c = vec![0u32; len];
+            for j in 0..n {
+                c[ptr[j]..ptr[j + 1]].fill(j as u32);
+            }
+            c
+        };
+        let (l_col, u_col) = (col_of(&l_ptr, nl), col_of(&u_ptr, nu));
+        // Slot of each (row, column) of column j, through a scatter array over rows.
+        let mut slot_of_row = vec![u32::MAX; n];
+        let column_slots = |j: usize, slot_of_row: &mut [u32]| {
+            for (p, &k) in u_idx[u_ptr[j]..u_ptr[j + 1]].iter().enumerate() {
+                slot_of_row[k] = (nl + u_ptr[j] + p) as u32;
+            }
+            slot_of_row[j] = (nl + nu + j) as u32;
+            for (p, &i) in l_idx[l_ptr[j]..l_ptr[j + 1]].iter().enumerate() {
+                slot_of_row[i] = (l_ptr[j] + p) as u32;
+            }
+        };
+        // Matrix entries: every one lies in the fill pattern (it contains A's).
+        let mut a_slot = vec![0u32; row_idx.len()];
+        let mut by_col: Vec<Vec<usize>> = vec![Vec::new(); n];
+        for (e, &(_, j)) in a_pos.iter().enumerate() {
+            by_col[j].push(e);
+        }
+        // Left-looking updates of column j: for each k with U(k, j) set (rows ascending, so
+        // U(k, j) is final when used), column j minus L(:, k)·U(k, j).
+        let mut ops = Vec::new();
+        let mut ops_ptr = vec![0; n + 1];
+        for j in 0..n {
+            column_slots(j, &mut slot_of_row);
+            for &e in &by_col[j] {
+                a_slot[e] = slot_of_row[a_pos[e].0];
+            }
+            for (p, &k) in u_idx[u_ptr[j]..u_ptr[j + 1]].iter().enumerate() {
+                let u = (nl + u_ptr[j] + p) as u32;
+                for (q, &i) in l_idx[l_ptr[k]..l_ptr[k + 1]].iter().enumerate() {
+                    let t = slot_of_row[i];
+                    debug_assert!(t != u32::MAX, "fill pattern misses ({i}, {j})");
+                    ops.push([t, (l_ptr[k] + q) as u32, u]);
+                }
+            }
+            ops_ptr[j + 1] = ops.len();
+            for &k in &u_idx[u_ptr[j]..u_ptr[j + 1]] {
+                slot_of_row[k] = u32::MAX;
+            }
+            slot_of_row[j] = u32::MAX;
+            for &i in &l_idx[l_ptr[j]..l_ptr[j + 1]] {
+                slot_of_row[i] = u32::MAX;
+            }
+        }
+        assert!(ops.iter().flatten().all(|&s| (s as usize) < n_slots), "update slots inside the factor");
+        assert!(a_slot.iter().all(|&s| (s as usize) < n_slots), "matrix entries inside the factor");
+        let to_u32 = |v: &[usize]| v.iter().map(|&i| i as u32).collect::<Vec<u32>>();
         Self {
             n,
             perm,
             scale,
             inv_scale,
-            a_ptr,
-            a_src,
-            a_row,
+            a_slot,
+            ops,
+            ops_ptr,
+            f: vec![0.0; n_slots],
             l_ptr,
-            l_idx,
-            l_val: vec![0.0; nl],
+            l_row: to_u32(&l_idx),
+            l_col,
             u_ptr,
-            u_idx,
-            u_val: vec![0.0; nu],
+            u_row: to_u32(&u_idx),
+            u_col,
             inv_diag: vec![0.0; n],
-            work: vec![0.0; n],
             n_vals: row_idx.len(),
         }
     }
 
     /// Entries of `L` plus `U` including the diagonal (the fill of the fixed pattern).
     pub fn factor_nnz(&self) -> usize {
-        self.l_idx.len() + self.u_idx.len() + self.n
+        self.f.len()
+    }
+
+    /// Elimination updates of one numeric factorisation (multiply–subtracts).
+    pub fn update_count(&self) -> usize {
+        self.ops.len()
     }
 
     /// Numeric factorisation of the matrix with values `vals` (in the order of the pattern
@@ -221,101 +292,93 @@ impl StaticLu {
     pub fn factor(&mut self, vals: &[f64]) -> Result<(), PivotFailure> {
         let n = self.n;
         assert!(vals.len() >= self.n_vals, "fewer values than the pattern has entries");
-        let x = &mut self.work[..n];
-        // SAFETY (every `get_unchecked` below): row indices in `a_row`, `l_idx` and `u_idx` are
-        // below n and value indices in `a_src` are below the pattern's length, all by
-        // construction in `new` (which checks the pattern); x has length n and `vals` was checked
-        // above to cover the pattern.
+        let nl = self.l_row.len();
+        let nu = self.u_row.len();
+        // Plain slices (not the Vecs) in the loops, so the compiler keeps their pointers in
+        // registers instead of reloading them after every store.
+        let f: &mut [f64] = &mut self.f;
+        let ops: &[[u32; 3]] = &self.ops;
+        let (l_row, inv_scale) = (&self.l_row[..], &self.inv_scale[..]);
+        f.fill(0.0);
+        // SAFETY (every `get_unchecked` below): all slots in `a_slot` and `ops` are below
+        // f.len() (asserted in `new`), `a_slot` has the pattern's length, which `vals` covers
+        // (checked above), and the row indices of L are below n.
+        for (e, &s) in self.a_slot.iter().enumerate() {
+            unsafe { *f.get_unchecked_mut(s as usize) = *vals.get_unchecked(e) };
+        }
         for j in 0..n {
-            for e in self.a_ptr[j]..self.a_ptr[j + 1] {
-                unsafe { *x.get_unchecked_mut(*self.a_row.get_unchecked(e)) = *vals.get_unchecked(self.a_src[e]) };
-            }
-            for p in self.u_ptr[j]..self.u_ptr[j + 1] {
-                let k = self.u_idx[p];
-                let ukj = unsafe { *x.get_unchecked(k) };
-                unsafe { *x.get_unchecked_mut(k) = 0.0 };
-                self.u_val[p] = ukj;
-                if ukj != 0.0 {
-                    let (lo, hi) = (self.l_ptr[k], self.l_ptr[k + 1]);
-                    for (&i, &l) in self.l_idx[lo..hi].iter().zip(&self.l_val[lo..hi]) {
-                        unsafe { *x.get_unchecked_mut(i) -= l * ukj };
-                    }
+            for &[t, l, u] in &ops[self.ops_ptr[j]..self.ops_ptr[j + 1]] {
+                unsafe {
+                    let d = *f.get_unchecked(l as usize) * *f.get_unchecked(u as usize);
+                    *f.get_unchecked_mut(t as usize) -= d;
                 }
             }
-            let d = x[j];
-            x[j] = 0.0;
-            let lj = &self.l_idx[self.l_ptr[j]..self.l_ptr[j + 1]];
-            let column_max = lj.iter().fold(0.0_f64, |m, &i| m.max(x[i].abs() * self.inv_scale[i])) * self.scale[j];
+            let d = f[nl + nu + j];
+            let (lo, hi) = (self.l_ptr[j], self.l_ptr[j + 1]);
+            let column_max =
+                (lo..hi).fold(0.0_f64, |m, p| m.max(f[p].abs() * inv_scale[l_row[p] as usize])) * self.scale[j];
             if !(d.is_finite() && d != 0.0 && d.abs() >= PIVOT_TOL * column_max) {
-                for &i in lj {
-                    x[i] = 0.0;
-                }
                 return Err(PivotFailure { column: j, pivot: d, column_max });
             }
             let inv = 1.0 / d;
             self.inv_diag[j] = inv;
-            let (lo, hi) = (self.l_ptr[j], self.l_ptr[j + 1]);
-            for (&i, l) in self.l_idx[lo..hi].iter().zip(&mut self.l_val[lo..hi]) {
-                let xi = unsafe { x.get_unchecked_mut(i) };
-                *l = *xi * inv;
-                *xi = 0.0;
-            }
+            f[lo..hi].iter_mut().for_each(|v| *v *= inv);
+            f[nl + self.u_ptr[j]..nl + self.u_ptr[j + 1]].iter_mut().for_each(|v| *v *= inv);
         }
         Ok(())
     }
 
     /// Solve `A x = b` in place (after a successful [`Self::factor`]).
+    ///
+    /// With `P A Pᵀ = L (I + Û) D`: y = P b, then L y' = y (L in column order: an entry's
+    /// column is final once every earlier column has been applied), (I + Û) z = y' (columns
+    /// in reverse order), x = Pᵀ D⁻¹ z.
     pub fn solve_in_place(&self, b: &mut [f64], work: &mut [f64]) {
         let n = self.n;
+        let nl = self.l_row.len();
         let y = &mut work[..n];
         for (yn, &old) in y.iter_mut().zip(&self.perm) {
             *yn = b[old];
         }
-        for j in 0..n {
-            let yj = y[j];
-            if yj != 0.0 {
-                let (lo, hi) = (self.l_ptr[j], self.l_ptr[j + 1]);
-                for (&i, &l) in self.l_idx[lo..hi].iter().zip(&self.l_val[lo..hi]) {
-                    // SAFETY: every row index of L and U is below n (built from the permuted
-                    // pattern in `new`, checked there), and y has length n.
-                    unsafe { *y.get_unchecked_mut(i) -= l * yj };
-                }
+        let (lv, uv) = (&self.f[..nl], &self.f[nl..nl + self.u_row.len()]);
+        // SAFETY: every row and column index of L and U is below n (built in `new` from the
+        // checked pattern), and y has length n.
+        for ((&i, &j), &l) in self.l_row.iter().zip(&self.l_col).zip(lv) {
+            unsafe {
+                let d = l * *y.get_unchecked(j as usize);
+                *y.get_unchecked_mut(i as usize) -= d;
             }
         }
-        for j in (0..n).rev() {
-            let zj = y[j] * self.inv_diag[j];
-            y[j] = zj;
-            if zj != 0.0 {
-                let (lo, hi) = (self.u_ptr[j], self.u_ptr[j + 1]);
-                for (&k, &u) in self.u_idx[lo..hi].iter().zip(&self.u_val[lo..hi]) {
-                    // SAFETY: as above.
-                    unsafe { *y.get_unchecked_mut(k) -= u * zj };
-                }
+        for ((&k, &j), &u) in self.u_row.iter().zip(&self.u_col).zip(uv).rev() {
+            unsafe {
+                let d = u * *y.get_unchecked(j as usize);
+                *y.get_unchecked_mut(k as usize) -= d;
             }
         }
-        for (&yn, &old) in y.iter().zip(&self.perm) {
-            b[old] = yn;
+        for ((&yn, &inv), &old) in y.iter().zip(&self.inv_diag).zip(&self.perm) {
+            b[old] = yn * inv;
         }
     }
 
-    /// Solve `Aᵀ x = b` in place (after a successful [`Self::factor`]).
+    /// Solve `Aᵀ x = b` in place (after a successful [`Self::factor`]):
+    /// `Aᵀ = Pᵀ D (I + Û)ᵀ Lᵀ P`, so y = D⁻¹ P b, then (I + Û)ᵀ z = y (columns ascending:
+    /// z_j −= Û_kj z_k), then Lᵀ w = z (columns descending: w_j −= L_ij w_i), x = Pᵀ w.
     pub fn solve_transpose_in_place(&self, b: &mut [f64], work: &mut [f64]) {
-        let y = work;
-        for (new, &old) in self.perm.iter().enumerate() {
-            y[new] = b[old];
+        let n = self.n;
+        let nl = self.l_row.len();
+        let y = &mut work[..n];
+        for ((yn, &old), &inv) in y.iter_mut().zip(&self.perm).zip(&self.inv_diag) {
+            *yn = b[old] * inv;
         }
-        // Uᵀ w = y: row j of Uᵀ is column j of U.
-        for j in 0..self.n {
-            let s: f64 = (self.u_ptr[j]..self.u_ptr[j + 1]).map(|p| self.u_val[p] * y[self.u_idx[p]]).sum();
-            y[j] = (y[j] - s) * self.inv_diag[j];
+        let (lv, uv) = (&self.f[..nl], &self.f[nl..nl + self.u_row.len()]);
+        for ((&k, &j), &u) in self.u_row.iter().zip(&self.u_col).zip(uv) {
+            y[j as usize] -= u * y[k as usize];
         }
-        // Lᵀ z = w.
-        for j in (0..self.n).rev() {
-            let s: f64 = (self.l_ptr[j]..self.l_ptr[j + 1]).map(|q| self.l_val[q] * y[self.l_idx[q]]).sum();
-            y[j] -= s;
+        for ((&i, &j), &l) in self.l_row.iter().zip(&self.l_col).zip(lv).rev() {
+            y[j as usize] -= l * y[i as usize];
         }
-        for (new, &old) in self.perm.iter().enumerate() {
-            b[old] = y[new];
+        for (&yn, &old) in y.iter().zip(&self.perm) {
+            b[old] = yn;
         }
     }
 }
