@@ -185,7 +185,9 @@ impl Recorder {
     }
 
     /// Observe the step (t0, t1]: sample every whole degree and close cycles at boundaries.
-    /// `env` gives the compressor inlet state of the cycle's map point.
+    /// `env` gives the compressor inlet state of the cycle's map point; `th0` and `y1` are
+    /// the crank angle at t0 [rad] and the state at t1.
+    #[allow(clippy::too_many_arguments)] // the step's two ends, its interpolant, the engine
     pub fn observe(
         &mut self,
         e: &Engine,
@@ -193,12 +195,11 @@ impl Recorder {
         t0: f64,
         t1: f64,
         interp: &mut dyn FnMut(f64) -> Vec<f64>,
+        th0: f64,
         y1: &[f64],
     ) {
         let l = &e.layout;
         let th1 = y1[l.crank + crank::THETA];
-        let y0 = interp(t0);
-        let th0 = y0[l.crank + crank::THETA];
         // A grid angle within 1e-9 rad past the step end belongs to this step: the cycle
         // boundary must close at the stop placed exactly on it despite round-off.
         while self.next_grid_deg.to_radians() <= th1 + 1e-9 {
@@ -227,17 +228,22 @@ impl Recorder {
     fn sample(&mut self, e: &Engine, env: &Environment, t: f64, y: &[f64]) {
         let l = &e.layout;
         let th = y[l.crank + crank::THETA];
-        let mut pc = Vec::with_capacity(e.n_cyl);
-        let mut pp = Vec::with_capacity(e.n_cyl);
+        // The pressures are kept only when traces are written (no allocation otherwise).
+        let traces = self.traces.is_some();
+        let (mut pc, mut pp) = (Vec::new(), Vec::new());
         for k in 0..e.n_cyl {
             let o = l.cyl[k];
             let g = e.gas_state(&y[o + cyl::MC..], e.main_volume(k, th));
-            pc.push(g.p);
             self.pmax[k] = self.pmax[k].max(g.p);
+            if traces {
+                pc.push(g.p);
+            }
             if e.idi {
                 let gp = e.gas_state(&y[o + cyl::PC..], e.v_pc);
-                pp.push(gp.p);
                 self.pmax_pre[k] = self.pmax_pre[k].max(gp.p);
+                if traces {
+                    pp.push(gp.p);
+                }
             }
         }
         let im = e.gas_state(&y[l.im..], e.v_im);

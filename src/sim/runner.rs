@@ -279,12 +279,10 @@ impl Runner<'_> {
 
     /// Valve events inside the accepted step (t0, t1], located on the interpolant (no
     /// restart): Newton on θ(t) = θ_event, then the modes and the record are updated.
-    fn locate_valve_events(&mut self, t0: f64, t1: f64, interp: &mut dyn FnMut(f64) -> Vec<f64>, y1: &[f64]) {
+    fn locate_valve_events(&mut self, t0: f64, t1: f64, interp: &mut dyn FnMut(f64) -> Vec<f64>, th0: f64, y1: &[f64]) {
         let e = &self.sim.engine;
         let (ci, wi) = (e.layout.crank + crank::THETA, e.layout.crank + crank::OMEGA);
         let th1 = y1[ci];
-        let y0 = interp(t0);
-        let th0 = y0[ci];
         loop {
             let Some((k, kind, th_e)) = self.modes.borrow().next_valve_event() else { break };
             if th_e > th1 {
@@ -314,11 +312,16 @@ impl Runner<'_> {
 impl Driver for Runner<'_> {
     fn observe(&mut self, t0: f64, t1: f64, interp: &mut dyn FnMut(f64) -> Vec<f64>) -> Result<(), SimError> {
         let y1 = interp(t1);
+        // The crank angle at the step's start: the state last handed to the driver (the
+        // previous step's end, or the state after an event or a stop) whenever the step
+        // starts there, which the drive loops guarantee; interpolated otherwise.
+        let ci = self.sim.engine.layout.crank + crank::THETA;
+        let th0 = if self.last_t == t0 { self.last_y[ci] } else { interp(t0)[ci] };
         if !self.modes.borrow().valve_events_restart {
-            self.locate_valve_events(t0, t1, interp, &y1);
+            self.locate_valve_events(t0, t1, interp, th0, &y1);
         }
         let n_before = self.rec.cycles.len();
-        self.rec.observe(&self.sim.engine, &self.sim.env, t0, t1, interp, &y1);
+        self.rec.observe(&self.sim.engine, &self.sim.env, t0, t1, interp, th0, &y1);
         // Guard the physical domain after each accepted step, naming the state.
         let e = &self.sim.engine;
         for (i, v) in y1.iter().enumerate() {
