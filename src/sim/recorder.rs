@@ -150,6 +150,16 @@ pub struct Recorder {
     pub theta_origin: f64,
 }
 
+/// The first whole degree of the output grid strictly after a cycle's start `th` [rad]
+/// (returned in degrees). A grid angle within 1e-9 rad of the start is the boundary sample
+/// that closed the previous cycle (`observe` takes a grid angle up to 1e-9 rad past a step's
+/// end into that step), so it is not sampled again. Why not `ceil`: a start a few ulps below
+/// a whole degree then gave the first cycle a 721st sample, and its mean boost moved by
+/// 5e-6 relative between builds that differ by round-off.
+fn first_grid_deg(th: f64) -> f64 {
+    to_deg(th + 1e-9).floor() + 1.0
+}
+
 impl Recorder {
     /// Start at a cycle boundary with state `y` at time `t`.
     pub fn new(e: &Engine, t: f64, y: &[f64], traces: bool) -> Self {
@@ -158,7 +168,7 @@ impl Recorder {
             next_boundary: th + 4.0 * PI,
             boundary_y: y.to_vec(),
             boundary_t: t,
-            next_grid_deg: to_deg(th).ceil(),
+            next_grid_deg: first_grid_deg(th),
             pmax: vec![0.0; e.n_cyl],
             pmax_pre: vec![0.0; e.n_cyl],
             boost_sum: 0.0,
@@ -342,5 +352,27 @@ impl Recorder {
             air += m - mb * (1.0 + e.gas.afr_stoich());
         }
         self.air += air.max(0.0);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::first_grid_deg;
+
+    #[test]
+    fn the_first_grid_angle_is_the_next_whole_degree_whatever_the_round_off_at_the_start() {
+        for deg in [0.0_f64, 180.0, 540.0, 123_456.0] {
+            let th = deg.to_radians();
+            // The start itself and a few ulps either side: the sample at `deg` closed the
+            // previous cycle, so the new cycle's first sample is deg + 1.
+            for ulps in -4_i64..=4 {
+                let t = f64::from_bits((th.to_bits() as i64 + ulps) as u64);
+                let t = if deg == 0.0 { ulps as f64 * 1e-15 } else { t };
+                assert_eq!(first_grid_deg(t), deg + 1.0, "start {deg}° {ulps:+} ulps");
+            }
+            // A start between grid angles samples the next one.
+            assert_eq!(first_grid_deg((deg + 0.5).to_radians()), deg + 1.0);
+            assert_eq!(first_grid_deg((deg + 0.999).to_radians()), deg + 1.0);
+        }
     }
 }
