@@ -78,6 +78,9 @@ pub enum SimError {
         /// Tolerance asked for.
         tolerance: f64,
     },
+    /// A study could not be made as asked (e.g. repeated runs that should be identical differ).
+    #[error("study failed: {0}")]
+    Study(String),
     /// Writing results failed.
     #[error("cannot write {path}: {source}")]
     Io {

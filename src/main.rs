@@ -122,6 +122,10 @@ enum Command {
         /// Threads for the independent runs.
         #[arg(long, default_value_t = 2)]
         threads: usize,
+        /// Runs of each case in the scaling study; its cost is the fastest (wall times on a
+        /// shared machine vary by tens of per cent).
+        #[arg(long, default_value_t = 3)]
+        repeats: usize,
         /// Output folder.
         #[arg(long)]
         out: PathBuf,
@@ -506,7 +510,7 @@ fn run(cli: Cli) -> Result<ExitCode, String> {
             println!("{md}");
             Ok(ExitCode::SUCCESS)
         }
-        Command::Study { kind, model, scenario, duration_s, methods, threads, out } => {
+        Command::Study { kind, model, scenario, duration_s, methods, threads, repeats, out } => {
             let (m, mut s, dir) = load_inputs(&model, &scenario).map_err(|e| e.to_string())?;
             s.duration_s = duration_s;
             let sim = Simulation::new(&m, &s, dir.as_deref()).map_err(|e| e.to_string())?;
@@ -517,9 +521,15 @@ fn run(cli: Cli) -> Result<ExitCode, String> {
             let text = match kind.as_str() {
                 "tolerance" => dieselsim::sim::study::tolerance_study(&sim, &ms, threads, &out),
                 "solvers" => dieselsim::sim::study::solver_study(&sim, &ms, threads, &out),
-                "scaling" => {
-                    dieselsim::sim::study::scaling_study(&m, &s, dir.as_deref(), &[1, 2, 4, 6, 8, 12, 16], 4, &out)
-                }
+                "scaling" => dieselsim::sim::study::scaling_study(
+                    &m,
+                    &s,
+                    dir.as_deref(),
+                    &[1, 2, 4, 6, 8, 12, 16],
+                    4,
+                    repeats,
+                    &out,
+                ),
                 other => {
                     return Err(format!("study: \"{other}\" is not a study: expected tolerance, solvers or scaling"));
                 }

@@ -538,8 +538,11 @@ pub struct ScalingRow {
     pub linear_algebra: String,
     /// Cycles integrated.
     pub cycles: usize,
-    /// Wall time per cycle [s].
+    /// Wall time per cycle [s]: the fastest of the repeated runs (the least disturbed by
+    /// the machine's other load; the runs are identical, step for step).
     pub wall_per_cycle_s: f64,
+    /// Wall time of each repeated run [s].
+    pub wall_repeats_s: Vec<f64>,
     /// Wall time per cycle and cylinder [s].
     pub wall_per_cycle_per_cylinder_s: f64,
     /// Steps per cycle.
@@ -550,13 +553,17 @@ pub struct ScalingRow {
 
 /// `dieselsim study scaling`: cost per simulated cycle of derived engines of 1, 2, 4, 6, 8,
 /// 12 and 16 cylinders, sparse (fixed-pivot and faer LU) against dense linear algebra, on a fixed number of steady
-/// cycles at the base scenario's initial point. Writes `scaling.csv`/`scaling.json`.
+/// cycles at the base scenario's initial point. Each case runs `repeats` times and its cost is
+/// the fastest run. Why: on a shared 2-core VM single wall times vary by ±30 %; one run per
+/// case once gave a 6-cylinder cost 38 % above the previous session's and a per-cylinder ratio
+/// 16/6 of 1.04 instead of 1.6. Writes `scaling.csv`/`scaling.json`.
 pub fn scaling_study(
     model: &crate::config::ModelConfig,
     scenario: &crate::config::ScenarioConfig,
     model_dir: Option<&std::path::Path>,
     cylinders: &[usize],
     cycles: usize,
+    repeats: usize,
     out: &std::path::Path,
 ) -> Result<String, crate::error::SimError> {
     use crate::solver::LinearAlgebra;
@@ -576,15 +583,24 @@ pub fn scaling_study(
             sim.solver.linear_algebra = la;
             sim.steady.max_cycles = cycles;
             sim.steady.tolerance = 0.0;
-            let r = sim.steady_only();
+            let runs: Vec<_> = (0..repeats.max(1)).map(|_| sim.steady_only()).collect();
+            let r = &runs[0];
+            if let Some(other) = runs.iter().find(|o| o.stats.steps != r.stats.steps) {
+                return Err(crate::error::SimError::Study(format!(
+                    "scaling: repeated runs of the {n}-cylinder {name} case differ ({} and {} steps)",
+                    r.stats.steps, other.stats.steps
+                )));
+            }
+            let wall_repeats_s: Vec<f64> = runs.iter().map(|o| o.stats.wall_time_s).collect();
             let done = r.steady_cycles.len().max(1);
-            let w = r.stats.wall_time_s / done as f64;
+            let w = wall_repeats_s.iter().copied().fold(f64::INFINITY, f64::min) / done as f64;
             rows_out.push(ScalingRow {
                 cylinders: n,
                 states: sim.engine.layout.n,
                 linear_algebra: name.into(),
                 cycles: done,
                 wall_per_cycle_s: w,
+                wall_repeats_s,
                 wall_per_cycle_per_cylinder_s: w / n as f64,
                 steps_per_cycle: r.stats.steps as f64 / done as f64,
                 lu_pivot_fallbacks: r.stats.lu_pivot_fallbacks,
