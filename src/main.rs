@@ -122,10 +122,11 @@ enum Command {
         /// Threads for the independent runs.
         #[arg(long, default_value_t = 2)]
         threads: usize,
-        /// Runs of each case in the scaling study; its cost is the fastest (wall times on a
-        /// shared machine vary by tens of per cent).
-        #[arg(long, default_value_t = 3)]
-        repeats: usize,
+        /// Runs of each case in the tolerance and scaling studies; its cost is the fastest
+        /// (wall times on a shared machine vary by tens of per cent). Default: 1 for
+        /// `tolerance`, 3 for `scaling`.
+        #[arg(long)]
+        repeats: Option<usize>,
         /// Output folder.
         #[arg(long)]
         out: PathBuf,
@@ -519,7 +520,10 @@ fn run(cli: Cli) -> Result<ExitCode, String> {
                 ms.push(parse_method("--methods", name.trim())?);
             }
             let text = match kind.as_str() {
-                "tolerance" => dieselsim::sim::study::tolerance_study(&sim, &ms, threads, &out),
+                "tolerance" => dieselsim::sim::study::tolerance_study(&sim, &ms, threads, repeats.unwrap_or(1), &out),
+                "solvers" if repeats.is_some() => {
+                    return Err("study solvers: --repeats is for the tolerance and scaling studies (the solver study times one serial and one parallel pass of the same runs)".into());
+                }
                 "solvers" => dieselsim::sim::study::solver_study(&sim, &ms, threads, &out),
                 "scaling" => dieselsim::sim::study::scaling_study(
                     &m,
@@ -527,7 +531,7 @@ fn run(cli: Cli) -> Result<ExitCode, String> {
                     dir.as_deref(),
                     &[1, 2, 4, 6, 8, 12, 16],
                     4,
-                    repeats,
+                    repeats.unwrap_or(3),
                     &out,
                 ),
                 other => {

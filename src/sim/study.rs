@@ -209,6 +209,33 @@ fn longest_first(sims: Vec<Simulation>, cases: &[StudyCase], threads: usize) -> 
     done.into_iter().filter_map(|d| d.into_inner().unwrap_or_else(|e| e.into_inner())).collect()
 }
 
+/// Run `cases` `repeats − 1` more times and keep, for each, the fastest wall time in `runs`
+/// (the results are those of the first run). Why: on a shared 2-core VM single wall times vary
+/// by tens of per cent; the same BDF case took 0.53 s and 0.65 s in two studies. The repeated
+/// runs must agree step for step, or the study fails.
+fn fastest_of_repeats(
+    base: &Simulation,
+    cases: &[StudyCase],
+    threads: usize,
+    repeats: usize,
+    runs: &mut [RunResult],
+) -> Result<(), crate::error::SimError> {
+    for _ in 1..repeats.max(1) {
+        for ((c, r), a) in cases.iter().zip(runs.iter_mut()).zip(run_cases(base, cases, threads)) {
+            if a.stats.steps != r.stats.steps {
+                return Err(crate::error::SimError::Study(format!(
+                    "repeated runs of {} differ ({} and {} steps)",
+                    c.label(),
+                    r.stats.steps,
+                    a.stats.steps
+                )));
+            }
+            r.stats.wall_time_s = r.stats.wall_time_s.min(a.stats.wall_time_s);
+        }
+    }
+    Ok(())
+}
+
 /// Table rows of runs against a reference run.
 pub fn rows(cases: &[StudyCase], runs: &[RunResult], reference: &RunResult) -> Vec<StudyRow> {
     cases
@@ -375,15 +402,13 @@ pub fn tolerance_study(
     base: &Simulation,
     methods: &[Method],
     threads: usize,
+    repeats: usize,
     out: &std::path::Path,
 ) -> Result<String, crate::error::SimError> {
     let t0 = std::time::Instant::now();
     let reference = reference_run(base);
     if let Some(e) = &reference.error {
-        return Err(crate::error::SimError::Io {
-            path: "(reference run)".into(),
-            source: std::io::Error::other(e.to_string()),
-        });
+        return Err(crate::error::SimError::Study(format!("the reference run failed: {e}")));
     }
     let mut cases = Vec::new();
     for &m in methods {
@@ -394,7 +419,8 @@ pub fn tolerance_study(
         }
     }
     let base = &from_reference_start(base, &reference);
-    let runs = run_cases(base, &cases, threads);
+    let mut runs = run_cases(base, &cases, threads);
+    fastest_of_repeats(base, &cases, threads, repeats, &mut runs)?;
     let table = rows(&cases, &runs, &reference);
     // The reference's own error: a tenth of the distance to the best BDF run (error ∝ rtol).
     let best =
