@@ -52,6 +52,11 @@ pub fn max_droop_rpm(r: &RunResult) -> f64 {
     s0 - r.cycles.iter().map(|c| c.speed_rpm).fold(f64::INFINITY, f64::min)
 }
 
+/// The last transient cycle whose end-of-cycle rack is at its stop (≥ 99 %), NaN if none.
+pub fn last_cycle_at_stop(r: &RunResult) -> f64 {
+    r.cycles.iter().rposition(|c| c.rack_pct >= 99.0).map(|i| i as f64).unwrap_or(f64::NAN)
+}
+
 /// Cycle at which the boost has risen by 10 % of its total change.
 pub fn boost_delay_cycles(r: &RunResult) -> f64 {
     let (Some(first), Some(last)) = (r.cycles.first(), r.cycles.last()) else { return f64::NAN };
@@ -138,6 +143,16 @@ pub fn validate(
             "1000→1350 rpm at 3 %: cycles to full rack",
             5.0,
             cycles_to(r, |c| c.rack_pct >= 99.0),
+            3.0,
+            "predicted",
+        ));
+        // "Between cycles 5 and 15, where the rack possessed its extreme position" (paper §4):
+        // the last cycle on the stop measures how long the engine needs full fuelling to
+        // reach its new speed, which the cycles-to-full-rack row does not.
+        rows.push(row(
+            "1000→1350 rpm: last cycle with the rack at its stop",
+            15.0,
+            last_cycle_at_stop(r),
             3.0,
             "predicted",
         ));
