@@ -49,9 +49,11 @@ struct SolverArgs {
     /// Absolute tolerance, as a fraction of each state's nominal magnitude.
     #[arg(long, default_value_t = 1e-6)]
     atol: f64,
-    /// Valve events: restart (default: each stops and restarts the solver) or located (found on
-    /// the interpolant without a restart; injection events still restart).
-    #[arg(long, default_value = "restart")]
+    /// Valve events: restart (each stops and restarts the solver), located (found on the
+    /// interpolant without a restart; injection events still restart), evo_restart (located,
+    /// except the exhaust valve's opening) or auto (default: evo_restart with Annand heat
+    /// transfer, restart with Woschni, whose constants jump at the valve events).
+    #[arg(long, default_value = "auto")]
     valve_events: String,
     /// Independent variable: time (default) or crank_angle (BDF only).
     #[arg(long, default_value = "time")]
@@ -326,10 +328,14 @@ fn set_solver(o: &mut dieselsim::solver::SolverOptions, a: &SolverArgs) -> Resul
         return Err(format!("--step-deg: {} is out of range: expected 0 < step ≤ 10 °CA", a.step_deg));
     }
     o.step_deg = a.step_deg;
-    o.valve_events = match a.valve_events.as_str() {
-        "restart" => dieselsim::solver::ValveEvents::Restart,
-        "located" => dieselsim::solver::ValveEvents::Located,
-        other => return Err(format!("--valve-events: \"{other}\" is not an option: expected restart or located")),
+    o.valve_events = match dieselsim::solver::ValveEvents::from_name(a.valve_events.as_str()) {
+        Some(v) => v,
+        None => {
+            return Err(format!(
+                "--valve-events: \"{}\" is not an option: expected auto, restart, located or evo_restart",
+                a.valve_events
+            ));
+        }
     };
     o.linear_algebra = match a.linear_algebra.as_str() {
         "sparse" => dieselsim::solver::LinearAlgebra::Sparse,
@@ -387,7 +393,7 @@ fn run(cli: Cli) -> Result<ExitCode, String> {
             atol: 1e-6,
             independent: "time".into(),
             step_deg: 0.2,
-            valve_events: "restart".into(),
+            valve_events: "auto".into(),
             linear_algebra: "sparse".into(),
         },
         out: None,

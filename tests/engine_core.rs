@@ -258,3 +258,47 @@ fn crank_angle_formulation_agrees_with_the_time_formulation() {
     assert!(worst_speed < 0.05 && worst_pmax < 0.2);
     assert!(b.mass_rel_error.abs() < 1e-8 && b.energy_rel_error < 1e-5);
 }
+
+/// The three valve-event treatments (restart at every valve event, located on the
+/// interpolant, located except EVO; see `ValveEvents`) solve the same problem: on the short
+/// transient at rtol 1e-6 each agrees with a tight run (rtol 1e-9, every event restarting)
+/// to within the accuracy that tolerance gives (measured errors 3.4e-3 rpm and 1.0e-2 bar or
+/// less on the 20 s job), and each handles every event once.
+#[test]
+fn valve_event_treatments_agree_with_a_tight_reference() {
+    use dieselsim::solver::ValveEvents;
+    let (m, _) = default_inputs();
+    let s = short_scenario();
+    let run = |mode: ValveEvents, rtol: f64| {
+        let mut sim = simulation(&m, &s);
+        sim.solver.valve_events = mode;
+        sim.solver.rtol = rtol;
+        sim.solver.atol = rtol;
+        let r = sim.run();
+        assert!(r.error.is_none(), "{mode:?}: {:?}", r.error);
+        r
+    };
+    let reference = run(ValveEvents::Restart, 1e-9);
+    for mode in [ValveEvents::Restart, ValveEvents::Located, ValveEvents::EvoRestart, ValveEvents::Auto] {
+        let r = run(mode, 1e-6);
+        assert_eq!(r.cycles.len(), reference.cycles.len());
+        let mut speed: f64 = 0.0;
+        let mut pmax: f64 = 0.0;
+        for (a, b) in r.cycles.iter().zip(&reference.cycles) {
+            speed = speed.max((a.speed_rpm - b.speed_rpm).abs());
+            for (p, q) in a.pmax_bar.iter().zip(&b.pmax_bar) {
+                pmax = pmax.max((p - q).abs());
+            }
+        }
+        println!(
+            "{mode:?}: {} steps, {} rhs, speed error {speed:.2e} rpm, pmax error {pmax:.2e} bar",
+            r.stats.steps, r.stats.rhs_evals
+        );
+        assert!(speed < 0.01, "{mode:?}: per-cycle speed {speed:e} rpm off the reference");
+        assert!(pmax < 0.05, "{mode:?}: per-cycle max pressure {pmax:e} bar off the reference");
+        assert_eq!(r.transient_events, reference.transient_events, "{mode:?}: events handled");
+        assert_eq!(r.stats.events, reference.stats.events, "{mode:?}: events counted");
+    }
+    // `Auto` on the MWM (Annand heat transfer) is the EVO-only restart.
+    assert_eq!(ValveEvents::Auto.resolve(&simulation(&m, &s).engine), ValveEvents::EvoRestart);
+}

@@ -105,6 +105,11 @@ pub struct Modes {
     /// restart (false: the valve areas then follow the crank angle directly; the sin² lift has
     /// zero slope at opening and closing, so the right-hand side stays C¹ across them).
     pub valve_events_restart: bool,
+    /// Which crank-angle event kinds stop and restart the solver, indexed by
+    /// `EventKind as usize`: all with `valve_events_restart`; otherwise SOI and EOI and any
+    /// valve kinds chosen to restart although they are located (the rest are located on the
+    /// interpolant by the driver).
+    pub stops: [bool; 6],
     /// Sparsity probe only: every valve treated as half open.
     pub probe_valves_open: bool,
     /// Fault injection for testing the failure path: from this time on [s], the rate of
@@ -164,6 +169,7 @@ impl Modes {
             brake_ref_torque: 0.0,
             brake_ref_omega: 1.0,
             valve_events_restart: true,
+            stops: [true; 6],
             probe_valves_open: false,
             fault_nan: None,
         }
@@ -189,9 +195,15 @@ impl Modes {
     /// The next angle [rad] of the events that stop the solver: all of them, or only SOI and
     /// EOI when valve events are located without a restart.
     pub fn theta_next(&self) -> f64 {
-        let kinds: &[EventKind] =
-            if self.valve_events_restart { &EventKind::CRANK } else { &[EventKind::Soi, EventKind::Eoi] };
-        self.cyl.iter().flat_map(|c| kinds.iter().map(|k| c.next[k.index()])).fold(f64::INFINITY, f64::min)
+        let mut t = f64::INFINITY;
+        for c in &self.cyl {
+            for (next, &stop) in c.next.iter().zip(&self.stops) {
+                if stop {
+                    t = t.min(*next);
+                }
+            }
+        }
+        t
     }
 
     /// The event function whose zero stops the solver: the larger of `θ − θ_next` (next
@@ -228,6 +240,9 @@ impl Modes {
         let mut best: Option<(usize, EventKind, f64)> = None;
         for (c, m) in self.cyl.iter().enumerate() {
             for k in [EventKind::Ivo, EventKind::Ivc, EventKind::Evo, EventKind::Evc] {
+                if self.stops[k.index()] {
+                    continue;
+                }
                 let a = m.next[k.index()];
                 if best.is_none_or(|b| a < b.2) {
                     best = Some((c, k, a));
@@ -241,11 +256,9 @@ impl Modes {
     /// simultaneous events are handled together in a defined order.
     pub fn due(&self, theta: f64, tol: f64) -> Vec<(usize, EventKind)> {
         let mut v = Vec::new();
-        let kinds: &[EventKind] =
-            if self.valve_events_restart { &EventKind::CRANK } else { &[EventKind::Soi, EventKind::Eoi] };
         for (c, m) in self.cyl.iter().enumerate() {
-            for &k in kinds {
-                if m.next[k.index()] <= theta + tol {
+            for k in EventKind::CRANK {
+                if self.stops[k.index()] && m.next[k.index()] <= theta + tol {
                     v.push((c, k));
                 }
             }

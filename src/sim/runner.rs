@@ -536,7 +536,12 @@ pub fn run(sim: &Simulation, transient: bool) -> RunResult {
         }
         _ => (t0, y0),
     };
-    modes.borrow_mut().valve_events_restart = sim.solver.valve_events == crate::solver::ValveEvents::Restart;
+    {
+        let valve_events = sim.solver.valve_events.resolve(e);
+        let mut m = modes.borrow_mut();
+        m.valve_events_restart = valve_events == crate::solver::ValveEvents::Restart;
+        m.stops = valve_events.stops();
+    }
     let (mut stats, res) = integrate(e, &sim.env, &modes, t0, &y0, &sim.solver, &mut runner);
     stats.events += runner.located_events;
     if let Some(pb) = &runner.progress {

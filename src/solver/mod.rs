@@ -111,12 +111,56 @@ pub enum Independent {
 /// How valve events are handled.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum ValveEvents {
+    /// [`Self::EvoRestart`] where the right-hand side is C¹ at the valve events (Annand heat
+    /// transfer), [`Self::Restart`] where it jumps there (Woschni switches its constants at
+    /// the valve events). The default.
+    Auto,
     /// Each valve event stops and restarts the solver (valve open state as a mode).
     Restart,
     /// Valve events are located on the interpolant without a restart (the valve areas follow
     /// the crank angle; the sin² lift keeps the right-hand side C¹ there). Injection events
     /// still restart the solver.
     Located,
+    /// As [`Self::Located`], except the exhaust valve's opening, which stops and restarts the
+    /// solver. Why: the right-hand side needs no restart there, but blowdown starts there, and
+    /// Newton with the Jacobian of the closed valve failed on it. Measured on 1 s of the
+    /// default transient (BDF rtol 1e-6), restarting at one valve kind each: IVO 31561, IVC
+    /// 31832, EVO 29758, EVC 31336 right-hand sides, against 30924 located and 32296 all
+    /// restarting; instructions (callgrind) 3.441e9 all restarting, 3.223e9 located, 3.133e9
+    /// EVO only.
+    EvoRestart,
+}
+
+impl ValveEvents {
+    /// Parse a CLI name.
+    pub fn from_name(s: &str) -> Option<Self> {
+        match s {
+            "auto" => Some(Self::Auto),
+            "restart" => Some(Self::Restart),
+            "located" => Some(Self::Located),
+            "evo_restart" => Some(Self::EvoRestart),
+            _ => None,
+        }
+    }
+
+    /// The handling for `engine`: [`Self::Auto`] resolved by its heat-transfer model.
+    pub fn resolve(self, engine: &Engine) -> Self {
+        match (self, &engine.heat_model) {
+            (Self::Auto, crate::engine::build::HeatModel::Annand) => Self::EvoRestart,
+            (Self::Auto, crate::engine::build::HeatModel::Woschni(_)) => Self::Restart,
+            (other, _) => other,
+        }
+    }
+
+    /// Which crank-angle event kinds stop and restart the solver (indexed by
+    /// `EventKind as usize`: IVO, IVC, EVO, EVC, SOI, EOI) once resolved.
+    pub fn stops(self) -> [bool; 6] {
+        match self {
+            Self::Auto | Self::Restart => [true; 6],
+            Self::Located => [false, false, false, false, true, true],
+            Self::EvoRestart => [false, false, true, false, true, true],
+        }
+    }
 }
 
 /// Solver settings.
@@ -141,7 +185,7 @@ pub struct SolverOptions {
 impl Default for SolverOptions {
     fn default() -> Self {
         Self {
-            valve_events: ValveEvents::Restart,
+            valve_events: ValveEvents::Auto,
             independent: Independent::Time,
             method: Method::Bdf,
             linear_algebra: LinearAlgebra::Sparse,
