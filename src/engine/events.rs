@@ -192,8 +192,8 @@ impl Modes {
         self.probe_valves_open = true;
     }
 
-    /// The next angle [rad] of the events that stop the solver: all of them, or only SOI and
-    /// EOI when valve events are located without a restart.
+    /// The next angle [rad] of the events that stop the solver (the kinds set in
+    /// [`Self::stops`]; the other valve events are located by the driver).
     pub fn theta_next(&self) -> f64 {
         let mut t = f64::INFINITY;
         for c in &self.cyl {

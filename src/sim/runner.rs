@@ -540,7 +540,7 @@ pub fn run(sim: &Simulation, transient: bool) -> RunResult {
         let valve_events = sim.solver.valve_events.resolve(e);
         let mut m = modes.borrow_mut();
         m.valve_events_restart = valve_events == crate::solver::ValveEvents::Restart;
-        m.stops = valve_events.stops();
+        m.stops = valve_events.stops(e);
     }
     let (mut stats, res) = integrate(e, &sim.env, &modes, t0, &y0, &sim.solver, &mut runner);
     stats.events += runner.located_events;

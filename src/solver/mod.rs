@@ -152,13 +152,13 @@ impl ValveEvents {
         }
     }
 
-    /// Which crank-angle event kinds stop and restart the solver (indexed by
-    /// `EventKind as usize`: IVO, IVC, EVO, EVC, SOI, EOI) once resolved.
-    pub fn stops(self) -> [bool; 6] {
-        match self {
-            Self::Auto | Self::Restart => [true; 6],
+    /// Which crank-angle event kinds stop and restart the solver for `engine` (indexed by
+    /// `EventKind as usize`: IVO, IVC, EVO, EVC, SOI, EOI), [`Self::Auto`] resolved first.
+    pub fn stops(self, engine: &Engine) -> [bool; 6] {
+        match self.resolve(engine) {
             Self::Located => [false, false, false, false, true, true],
             Self::EvoRestart => [false, false, true, false, true, true],
+            Self::Auto | Self::Restart => [true; 6],
         }
     }
 }
