@@ -52,7 +52,8 @@ struct SolverArgs {
     /// Valve events: restart (each stops and restarts the solver), located (found on the
     /// interpolant without a restart; injection events still restart), evo_restart (located,
     /// except the exhaust valve's opening) or auto (default: evo_restart with Annand heat
-    /// transfer, restart with Woschni, whose constants jump at the valve events).
+    /// transfer, restart with Woschni, whose constants jump at the valve events, and with
+    /// CVODE).
     #[arg(long, default_value = "auto")]
     valve_events: String,
     /// Independent variable: time (default) or crank_angle (BDF only).

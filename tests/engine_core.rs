@@ -299,6 +299,11 @@ fn valve_event_treatments_agree_with_a_tight_reference() {
         assert_eq!(r.transient_events, reference.transient_events, "{mode:?}: events handled");
         assert_eq!(r.stats.events, reference.stats.events, "{mode:?}: events counted");
     }
-    // `Auto` on the MWM (Annand heat transfer) is the EVO-only restart.
-    assert_eq!(ValveEvents::Auto.resolve(&simulation(&m, &s).engine), ValveEvents::EvoRestart);
+    // `Auto` on the MWM (Annand heat transfer) is the EVO-only restart, except for CVODE.
+    let e = &simulation(&m, &s).engine;
+    use dieselsim::solver::Method;
+    assert_eq!(ValveEvents::Auto.resolve(e, Method::Bdf), ValveEvents::EvoRestart);
+    assert_eq!(ValveEvents::Auto.resolve(e, Method::Rk4Fixed), ValveEvents::EvoRestart);
+    assert_eq!(ValveEvents::Auto.resolve(e, Method::Cvode), ValveEvents::Restart);
+    assert_eq!(ValveEvents::Located.resolve(e, Method::Cvode), ValveEvents::Located);
 }

@@ -537,10 +537,10 @@ pub fn run(sim: &Simulation, transient: bool) -> RunResult {
         _ => (t0, y0),
     };
     {
-        let valve_events = sim.solver.valve_events.resolve(e);
+        let valve_events = sim.solver.valve_events.resolve(e, sim.solver.method);
         let mut m = modes.borrow_mut();
         m.valve_events_restart = valve_events == crate::solver::ValveEvents::Restart;
-        m.stops = valve_events.stops(e);
+        m.stops = valve_events.stops(e, sim.solver.method);
     }
     let (mut stats, res) = integrate(e, &sim.env, &modes, t0, &y0, &sim.solver, &mut runner);
     stats.events += runner.located_events;

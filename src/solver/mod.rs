@@ -113,7 +113,10 @@ pub enum Independent {
 pub enum ValveEvents {
     /// [`Self::EvoRestart`] where the right-hand side is C¹ at the valve events (Annand heat
     /// transfer), [`Self::Restart`] where it jumps there (Woschni switches its constants at
-    /// the valve events). The default.
+    /// the valve events), and always [`Self::Restart`] for CVODE: with located valve events
+    /// CVODE at rtol 1e-4 diverged on the two-cycle test case (t = 0.154 s, a prechamber
+    /// temperature of 1e73 K, `tests/cvode.rs`), where it finishes when every valve event
+    /// restarts it. The default.
     Auto,
     /// Each valve event stops and restarts the solver (valve open state as a mode).
     Restart,
@@ -143,19 +146,21 @@ impl ValveEvents {
         }
     }
 
-    /// The handling for `engine`: [`Self::Auto`] resolved by its heat-transfer model.
-    pub fn resolve(self, engine: &Engine) -> Self {
+    /// The handling for `engine` integrated by `method`: [`Self::Auto`] resolved by the
+    /// engine's heat-transfer model and the method.
+    pub fn resolve(self, engine: &Engine, method: Method) -> Self {
         match (self, &engine.heat_model) {
+            (Self::Auto, _) if method == Method::Cvode => Self::Restart,
             (Self::Auto, crate::engine::build::HeatModel::Annand) => Self::EvoRestart,
             (Self::Auto, crate::engine::build::HeatModel::Woschni(_)) => Self::Restart,
             (other, _) => other,
         }
     }
 
-    /// Which crank-angle event kinds stop and restart the solver for `engine` (indexed by
+    /// Which crank-angle event kinds stop and restart the solver (indexed by
     /// `EventKind as usize`: IVO, IVC, EVO, EVC, SOI, EOI), [`Self::Auto`] resolved first.
-    pub fn stops(self, engine: &Engine) -> [bool; 6] {
-        match self.resolve(engine) {
+    pub fn stops(self, engine: &Engine, method: Method) -> [bool; 6] {
+        match self.resolve(engine, method) {
             Self::Located => [false, false, false, false, true, true],
             Self::EvoRestart => [false, false, true, false, true, true],
             Self::Auto | Self::Restart => [true; 6],
