@@ -214,7 +214,7 @@ impl Engine {
                 CylinderHeat { h_main, h_pre, radiation: comb.radiation_gate }
             }
             HeatModel::Woschni(w) => {
-                let valve_open = if modes.valve_events_restart {
+                let valve_open = if modes.valve_events_restart() {
                     m.iv_open_at.is_some() || m.ev_open_at.is_some()
                 } else {
                     let ph = crank_phi.re();

@@ -101,14 +101,10 @@ pub struct Modes {
     pub brake_ref_torque: f64,
     /// Reference speed of the brake law [rad/s].
     pub brake_ref_omega: f64,
-    /// Valve events restart the solver (true), or are located on the interpolant without a
-    /// restart (false: the valve areas then follow the crank angle directly; the sin² lift has
-    /// zero slope at opening and closing, so the right-hand side stays C¹ across them).
-    pub valve_events_restart: bool,
     /// Which crank-angle event kinds stop and restart the solver, indexed by
-    /// `EventKind as usize`: all with `valve_events_restart`; otherwise SOI and EOI and any
-    /// valve kinds chosen to restart although they are located (the rest are located on the
-    /// interpolant by the driver).
+    /// `EventKind as usize`: all of them, or SOI and EOI and any valve kinds chosen to
+    /// restart although the valve areas follow the crank angle (the other valve events are
+    /// located on the interpolant by the driver). See [`Self::valve_events_restart`].
     pub stops: [bool; 6],
     /// Sparsity probe only: every valve treated as half open.
     pub probe_valves_open: bool,
@@ -168,7 +164,6 @@ impl Modes {
             speed_setting0_rpm: 0.0,
             brake_ref_torque: 0.0,
             brake_ref_omega: 1.0,
-            valve_events_restart: true,
             stops: [true; 6],
             probe_valves_open: false,
             fault_nan: None,
@@ -190,6 +185,15 @@ impl Modes {
         self.hold_rack = false;
         self.transient = true;
         self.probe_valves_open = true;
+    }
+
+    /// Every valve event restarts the solver and the valve open states are the modes set at
+    /// the events (true), or the valve events are located on the interpolant, except those
+    /// chosen to restart, and the valve areas follow the crank angle directly (false: the sin²
+    /// lift has zero slope at opening and closing, so the right-hand side stays C¹ across
+    /// them). Derived from [`Self::stops`], so the two cannot disagree.
+    pub fn valve_events_restart(&self) -> bool {
+        self.stops[..4].iter().all(|&s| s)
     }
 
     /// The next angle [rad] of the events that stop the solver (the kinds set in

@@ -351,7 +351,7 @@ impl Engine {
         if modes.probe_valves_open {
             return Some(phi * 0.0 + 0.5 * duration);
         }
-        if modes.valve_events_restart {
+        if modes.valve_events_restart() {
             return open_at.map(|a| theta - a);
         }
         let k = ((phi.re() - open) / (4.0 * PI)).floor();

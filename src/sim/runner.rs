@@ -317,7 +317,7 @@ impl Driver for Runner<'_> {
         // starts there, which the drive loops guarantee; interpolated otherwise.
         let ci = self.sim.engine.layout.crank + crank::THETA;
         let th0 = if self.last_t == t0 { self.last_y[ci] } else { interp(t0)[ci] };
-        if !self.modes.borrow().valve_events_restart {
+        if !self.modes.borrow().valve_events_restart() {
             self.locate_valve_events(t0, t1, interp, th0, &y1);
         }
         let n_before = self.rec.cycles.len();
@@ -536,12 +536,7 @@ pub fn run(sim: &Simulation, transient: bool) -> RunResult {
         }
         _ => (t0, y0),
     };
-    {
-        let valve_events = sim.solver.valve_events.resolve(e, sim.solver.method);
-        let mut m = modes.borrow_mut();
-        m.valve_events_restart = valve_events == crate::solver::ValveEvents::Restart;
-        m.stops = valve_events.stops(e, sim.solver.method);
-    }
+    modes.borrow_mut().stops = sim.solver.valve_events.stops(e, sim.solver.method);
     let (mut stats, res) = integrate(e, &sim.env, &modes, t0, &y0, &sim.solver, &mut runner);
     stats.events += runner.located_events;
     if let Some(pb) = &runner.progress {
