@@ -42,10 +42,13 @@ impl<S: Scalar> Gas<S> {
 
 /// Contributions of one flow to a volume: mass, burned-fuel mass and enthalpy rates.
 #[derive(Clone, Copy, Debug)]
-struct Port<S> {
-    m: S,
-    mb: S,
-    h: S,
+pub struct Port<S> {
+    /// Mass rate [kg/s].
+    pub m: S,
+    /// Burned-fuel mass rate [kg/s].
+    pub mb: S,
+    /// Enthalpy rate [W].
+    pub h: S,
 }
 
 impl<S: Scalar> Port<S> {
@@ -57,6 +60,58 @@ impl<S: Scalar> Port<S> {
         self.mb += m * x;
         self.h += m * h;
     }
+    fn add_port(&mut self, o: &Port<S>) {
+        self.m += o.m;
+        self.mb += o.mb;
+        self.h += o.h;
+    }
+}
+
+/// One cylinder's contributions to the rows that sum over all cylinders: the intake
+/// manifold's and its exhaust branch's balances, the crankshaft torques and the blowby
+/// accumulators. Recorded by [`Engine::rhs_split`] so that a Jacobian can tell the
+/// cylinders apart in those rows (see `solver::jacobian_cache`).
+#[derive(Clone, Copy, Debug)]
+pub struct CylShare<S> {
+    /// Flows into the intake manifold.
+    pub im: Port<S>,
+    /// Flows into the cylinder's exhaust branch.
+    pub ex: Port<S>,
+    /// Gas and reciprocating-inertia torque [N m].
+    pub torque_gas: S,
+    /// Friction torque before the transient-friction factor [N m].
+    pub torque_fric: S,
+    /// Blowby mass rate [kg/s].
+    pub blowby_m: S,
+    /// Blowby enthalpy rate [W].
+    pub blowby_h: S,
+}
+
+impl<S: Scalar> CylShare<S> {
+    /// No contributions.
+    pub fn zero() -> Self {
+        Self {
+            im: Port::zero(),
+            ex: Port::zero(),
+            torque_gas: S::zero(),
+            torque_fric: S::zero(),
+            blowby_m: S::zero(),
+            blowby_h: S::zero(),
+        }
+    }
+}
+
+/// The real coefficients with which the per-cylinder contributions ([`CylShare`]) enter the
+/// summed rows at one state: every summed row is linear in them (see
+/// [`Engine::summed_row_derivative`]).
+#[derive(Clone, Copy, Debug, Default)]
+pub struct SumCoefs {
+    /// 1 / equivalent crank inertia [1/(kg m²)]; 0 while the speed is held.
+    pub inv_inertia: f64,
+    /// Transient-friction factor on the friction torque [-] (1 without the mechanism).
+    pub fric_factor: f64,
+    /// Crank speed ω [rad/s].
+    pub omega: f64,
 }
 
 /// A flow `mdot` [kg/s] from volume a to b, carrying the donor's x and h.
@@ -87,6 +142,33 @@ impl Engine {
 
     /// The right-hand side dy/dt at time `t` [s].
     pub fn rhs<S: Scalar>(&self, env: &Environment, modes: &Modes, t: f64, y: &[S], dy: &mut [S]) {
+        self.rhs_impl(env, modes, t, y, dy, None);
+    }
+
+    /// [`Engine::rhs`], recording in `shares` each cylinder's contributions to the summed
+    /// rows; returns their coefficients.
+    pub fn rhs_split<S: Scalar>(
+        &self,
+        env: &Environment,
+        modes: &Modes,
+        t: f64,
+        y: &[S],
+        dy: &mut [S],
+        shares: &mut Vec<CylShare<S>>,
+    ) -> SumCoefs {
+        shares.clear();
+        self.rhs_impl(env, modes, t, y, dy, Some(shares))
+    }
+
+    fn rhs_impl<S: Scalar>(
+        &self,
+        env: &Environment,
+        modes: &Modes,
+        t: f64,
+        y: &[S],
+        dy: &mut [S],
+        mut shares: Option<&mut Vec<CylShare<S>>>,
+    ) -> SumCoefs {
         let l = &self.layout;
         for d in dy.iter_mut() {
             *d = S::zero();
@@ -170,6 +252,7 @@ impl Engine {
             let dvdt = dxdth * omega * self.geom.piston_area();
             let mc = self.gas_state(&y[o + cyl::MC..], v_mc);
             let mut p_mc = Port::zero();
+            let mut share = CylShare::zero();
             // Prechamber and throat.
             let (pc, mut p_pc, throat_speed) = if self.idi {
                 let pc = self.gas_state(&y[o + cyl::PC..], c(self.v_pc));
@@ -187,7 +270,7 @@ impl Engine {
             {
                 let area = self.intake.effective_area(since);
                 let (mdot, im_donor) = orifice_flow(area, &im.donor(), &mc.donor());
-                transfer(mdot, im_donor, &im, &mc, &mut p_im, &mut p_mc);
+                transfer(mdot, im_donor, &im, &mc, &mut share.im, &mut p_mc);
             }
             let b = self.branch_of[k];
             if let Some(since) =
@@ -195,7 +278,7 @@ impl Engine {
             {
                 let area = self.exhaust.effective_area(since);
                 let (mdot, mc_donor) = orifice_flow(area, &mc.donor(), &ex[b].donor());
-                transfer(mdot, mc_donor, &mc, &ex[b], &mut p_mc, &mut p_ex[b]);
+                transfer(mdot, mc_donor, &mc, &ex[b], &mut p_mc, &mut share.ex);
             }
 
             // Blowby past the rings to the crankcase at ambient state (the leaked gas leaves
@@ -205,8 +288,8 @@ impl Engine {
                 let (mdot, mc_donor) = orifice_flow(c(self.mech.blowby_cda), &mc.donor(), &amb);
                 let (x, h) = if mc_donor { (mc.x, mc.h) } else { (S::zero(), air_h1) };
                 p_mc.add(-mdot, x, h);
-                blowby_m += mdot;
-                blowby_h += mdot * h;
+                share.blowby_m = mdot;
+                share.blowby_h = mdot * h;
             }
 
             // Injection and combustion (fuel is added to the gas as it burns).
@@ -267,15 +350,27 @@ impl Engine {
 
             // Crank torques: gas force on the piston and reciprocating inertia; the inertia
             // term's dω/dt part is moved to the left side as an equivalent inertia.
-            torque_gas += (mc.p - env.p_amb) * self.geom.piston_area() * dxdth;
-            torque_gas -= omega * omega * dxdth * d2x * self.m_rec;
+            share.torque_gas =
+                (mc.p - env.p_amb) * self.geom.piston_area() * dxdth - omega * omega * dxdth * d2x * self.m_rec;
             inertia_eq += dxdth * dxdth * self.m_rec;
-            torque_fric += self.cylinder_friction(phi, omega, mc.p, dxdth, env);
+            share.torque_fric = self.cylinder_friction(phi, omega, mc.p, dxdth, env);
+            p_im.add_port(&share.im);
+            p_ex[b].add_port(&share.ex);
+            torque_gas += share.torque_gas;
+            torque_fric += share.torque_fric;
+            blowby_m += share.blowby_m;
+            blowby_h += share.blowby_h;
+            if let Some(v) = shares.as_mut() {
+                v.push(share);
+            }
         }
         torque_fric += self.engine_friction(omega, env);
         // Transient friction (eq. 2): friction rises with the cycle-filtered acceleration.
+        let mut fric_factor = 1.0;
         if let (Some((tf, _)), Some(i)) = (&self.mech.transient_friction, l.crank_accel) {
-            torque_fric *= tf.factor(y[i]);
+            let f = tf.factor(y[i]);
+            fric_factor = f.re();
+            torque_fric *= f;
         }
 
         // ---- plenum balances
@@ -333,6 +428,60 @@ impl Engine {
             && t >= t_fault
         {
             dy[i] = S::from(f64::NAN);
+        }
+        SumCoefs {
+            inv_inertia: if modes.hold_speed { 0.0 } else { 1.0 / inertia_eq.re() },
+            fric_factor,
+            omega: omega.re(),
+        }
+    }
+
+    /// The derivative-carrying part of summed row `row` that cylinder `k`'s contributions
+    /// `share` make, with the coefficients `co` of [`Engine::rhs_split`]; None for a row that
+    /// does not sum over cylinders. Mirrors the end of [`Engine::rhs`]: the manifold
+    /// balances take the flows as they are (`volume_balance`), dω/dt = (T_gas − f T_fric −
+    /// T_brake)/I, the filtered acceleration (dω/dt − a)/τ, the outflow accumulators the
+    /// blowby, the friction work f T_fric ω. A test compares the Jacobian built from it with
+    /// column-by-column products.
+    pub fn summed_row_derivative<S: Scalar>(
+        &self,
+        row: usize,
+        k: usize,
+        share: &CylShare<S>,
+        co: &SumCoefs,
+    ) -> Option<S> {
+        let l = &self.layout;
+        let port = |p: &Port<S>, q: usize| match q {
+            vol::M => p.m,
+            vol::MB => p.mb,
+            _ => p.h,
+        };
+        if (l.im..l.im + 3).contains(&row) {
+            return Some(port(&share.im, row - l.im));
+        }
+        for b in 0..2 {
+            if (l.ex[b]..l.ex[b] + 3).contains(&row) {
+                return Some(if self.branch_of[k] == b { port(&share.ex, row - l.ex[b]) } else { S::zero() });
+            }
+        }
+        let domega = (share.torque_gas - share.torque_fric * co.fric_factor) * co.inv_inertia;
+        if row == l.crank + crank::OMEGA {
+            return Some(domega);
+        }
+        if let (Some((_, tau)), Some(i)) = (&self.mech.transient_friction, l.crank_accel)
+            && row == i
+        {
+            return Some(domega / *tau);
+        }
+        let a = l.acc;
+        if row == a + acc::M_OUT {
+            Some(share.blowby_m)
+        } else if row == a + acc::H_OUT {
+            Some(share.blowby_h)
+        } else if row == a + acc::W_FRIC {
+            Some(share.torque_fric * (co.fric_factor * co.omega))
+        } else {
+            None
         }
     }
 

@@ -16,7 +16,7 @@
 //! function, `SUNContext_Create` with a null communicator); a SUNDIALS 7 install fails to
 //! compile here with a clear message rather than misbehave.
 
-use super::sparsity::probe_columns;
+use super::sparsity::{greedy_colouring, probe_columns};
 use super::{Driver, Independent, SolverOptions, SolverStats};
 use crate::engine::{Engine, Environment, Modes};
 use crate::error::SimError;
@@ -83,39 +83,6 @@ impl ColouredPattern {
     pub fn rows(&self, j: usize) -> &[usize] {
         &self.row_idx[self.col_ptr[j]..self.col_ptr[j + 1]]
     }
-}
-
-/// Greedy distance-2 colouring of the columns of a sparse matrix given as the rows of each
-/// column: two columns that have a non-zero in the same row get different colours, so the
-/// columns of one colour can be recovered from a single product `J·Σ e_j` (each row of the
-/// product belongs to at most one of them). Columns are coloured in natural order, each with
-/// the smallest colour not used by a column it shares a row with (Curtis–Powell–Reid).
-/// The result is not minimal in general but is for banded and block structures like the
-/// engine's; `n_colours` is at most the largest number of non-zeros in a row times the
-/// largest number in a column.
-pub fn greedy_colouring(cols: &[Vec<usize>]) -> Vec<usize> {
-    let n_rows = cols.iter().flatten().map(|r| r + 1).max().unwrap_or(0);
-    // The columns that have a non-zero in each row.
-    let mut cols_of_row = vec![Vec::new(); n_rows];
-    for (j, rows) in cols.iter().enumerate() {
-        for &r in rows {
-            cols_of_row[r].push(j);
-        }
-    }
-    let mut colour = vec![usize::MAX; cols.len()];
-    // forbidden[c] == j marks colour c as used by a neighbour of column j.
-    let mut forbidden = vec![usize::MAX; cols.len() + 1];
-    for j in 0..cols.len() {
-        for &r in &cols[j] {
-            for &k in &cols_of_row[r] {
-                if colour[k] != usize::MAX {
-                    forbidden[colour[k]] = j;
-                }
-            }
-        }
-        colour[j] = (0..).find(|&c| forbidden[c] != j).unwrap_or(0);
-    }
-    colour
 }
 
 /// What CVODE's callbacks reach through their `user_data` pointer.
@@ -546,6 +513,9 @@ pub fn integrate_cvode(
         super::sparsity::probe_jac_v(engine, env, &modes.borrow(), t0, y0, v, out);
     });
     *modes.borrow_mut() = saved;
+    // The products of CVODE's colours are summed from the whole Jacobian, evaluated by the
+    // cache's split colouring (19 colours instead of 26 on the MWM).
+    cb.jac_cache.borrow_mut().set_pattern(engine, cols.clone());
     cb.pattern = ColouredPattern::from_columns(cols);
     let result = match Cvode::new(&cb, t0, y0, opts.rtol, &atol) {
         Err(msg) => Err(driver.failure(t0, y0, &zeros, msg, None)),

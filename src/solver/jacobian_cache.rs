@@ -15,15 +15,32 @@
 //! A product is served from the cache only for the exact state, time and modes it was
 //! evaluated at; any other vector v (not 0/1, or a colour not seen before) is evaluated
 //! directly, and a new 0/1 vector is learnt for the next state.
+//!
+//! **Split colouring** ([`SplitPlan`], used once the sparsity pattern is known). A few rows
+//! sum over all cylinders: the intake manifold's and exhaust branches' balances, dω/dt, the
+//! outflow and friction-work accumulators. Each cylinder's gas states appear in them, so a
+//! colouring of the plain pattern gives every cylinder its own colours: 26 for the MWM, 56
+//! for a 16-cylinder engine, a Jacobian whose cost grows as the square of the cylinders.
+//! The right-hand side records each cylinder's contributions to those rows
+//! (`Engine::rhs_split`); the rows are linear in them, so the derivative of a summed row
+//! with respect to cylinder k's columns is read from cylinder k's contributions alone
+//! (`Engine::summed_row_derivative`), and columns of different cylinders may share a colour
+//! there. The colouring then treats each summed row as one row per cylinder: 19 colours
+//! for 6 and for 16 cylinders (the densest cylinder row has 19 entries, the lower bound).
+//! The whole Jacobian is evaluated at a new state and every 0/1 product diffsol asks for
+//! is summed from its columns.
 
+use crate::engine::rhs::CylShare;
 use crate::engine::{Engine, Environment, Modes};
 use crate::scalar::Dual64;
 use nalgebra::{Const, U1};
 use num_dual::{Derivative, DualSVec64};
 
-/// Colours evaluated per pass of the right-hand side. Measured on 1 s of the default
-/// transient (callgrind instruction counts, whole run): see the README's solver section.
-pub const LANES: usize = 8;
+/// Colours evaluated per pass of the right-hand side: the split colouring's 19 in two
+/// passes. Measured on 1 s of the default transient (callgrind instruction counts, whole
+/// run): 8 lanes 3.081e9, 10 lanes 3.053e9, 19 lanes (one pass) 3.103e9; see the README's
+/// solver section.
+pub const LANES: usize = 10;
 
 /// Vector dual number with one tangent per colour of a pass.
 type Wide = DualSVec64<LANES>;
@@ -47,6 +64,79 @@ pub struct JacobianCache {
     yd: Vec<Dual64>,
     /// Products served from the cache (checked by the tests).
     served: usize,
+    /// The split colouring and the whole Jacobian at the key, once the pattern is known.
+    split: Option<SplitPlan>,
+    /// Per-cylinder contributions of a wide pass.
+    shares: Vec<CylShare<Wide>>,
+}
+
+/// The split colouring of one engine's Jacobian pattern (see the module documentation).
+pub struct SplitPlan {
+    /// Rows of each column's non-zeros (diffsol's probed pattern).
+    pattern: Vec<Vec<usize>>,
+    /// The cylinder whose block holds each column (None: a shared state).
+    owner: Vec<Option<usize>>,
+    /// Whether each row sums over the cylinders.
+    summed: Vec<bool>,
+    /// Columns of each colour.
+    colours: Vec<Vec<usize>>,
+    /// The Jacobian's values at the key, aligned with `pattern`.
+    values: Vec<Vec<f64>>,
+    /// Whether `values` holds the Jacobian at the cache's key.
+    fresh: bool,
+}
+
+impl SplitPlan {
+    /// The split colouring of `pattern` (the rows of each column) for `engine`.
+    pub fn new(engine: &Engine, pattern: Vec<Vec<usize>>) -> Self {
+        let l = &engine.layout;
+        let n = pattern.len();
+        let n_cyl = engine.n_cyl;
+        let mut owner = vec![None; n];
+        for (k, &o) in l.cyl.iter().enumerate() {
+            for w in owner.iter_mut().skip(o).take(crate::engine::layout::cyl::LEN) {
+                *w = Some(k);
+            }
+        }
+        let zero = CylShare::<f64>::zero();
+        let co = crate::engine::rhs::SumCoefs::default();
+        let summed: Vec<bool> = (0..n).map(|r| engine.summed_row_derivative(r, 0, &zero, &co).is_some()).collect();
+        // Virtual rows: a plain row is itself; a summed row r is one row per cylinder
+        // (n + r (n_cyl + 1) + k) plus one for the shared states (k = n_cyl), a shared
+        // column being in all of them.
+        let virtual_rows: Vec<Vec<usize>> = pattern
+            .iter()
+            .enumerate()
+            .map(|(j, rows)| {
+                let mut v = Vec::new();
+                for &r in rows {
+                    if !summed[r] {
+                        v.push(r);
+                    } else {
+                        let base = n + r * (n_cyl + 1);
+                        match owner[j] {
+                            Some(k) => v.push(base + k),
+                            None => v.extend((0..=n_cyl).map(|k| base + k)),
+                        }
+                    }
+                }
+                v
+            })
+            .collect();
+        let colour = super::sparsity::greedy_colouring(&virtual_rows);
+        let n_colours = colour.iter().map(|c| c + 1).max().unwrap_or(0);
+        let mut colours = vec![Vec::new(); n_colours];
+        for (j, &c) in colour.iter().enumerate() {
+            colours[c].push(j);
+        }
+        let values = pattern.iter().map(|r| vec![0.0; r.len()]).collect();
+        Self { pattern, owner, summed, colours, values, fresh: false }
+    }
+
+    /// Number of colours (J·v products per Jacobian).
+    pub fn n_colours(&self) -> usize {
+        self.colours.len()
+    }
 }
 
 /// The columns where `v` is 1, if every entry of `v` is exactly 0 or 1 (and at least one is 1).
@@ -63,6 +153,16 @@ fn indicator_columns(v: &[f64]) -> Option<Vec<usize>> {
 }
 
 impl JacobianCache {
+    /// Use the split colouring for the Jacobian pattern `pattern` (rows of each column).
+    pub fn set_pattern(&mut self, engine: &Engine, pattern: Vec<Vec<usize>>) {
+        self.split = Some(SplitPlan::new(engine, pattern));
+    }
+
+    /// Colours of the split plan, if set.
+    pub fn split_colours(&self) -> Option<usize> {
+        self.split.as_ref().map(|p| p.n_colours())
+    }
+
     /// `out = J(x, t)·v` under `modes`. A vector that is not a learnt colour is evaluated
     /// the plain way (`dual_jac_v`, one tangent).
     #[allow(clippy::too_many_arguments)] // the right-hand side's arguments plus the product's
@@ -87,7 +187,25 @@ impl JacobianCache {
             self.t = t;
             self.modes = Some(modes.clone());
             self.products.iter_mut().for_each(|p| *p = None);
-            self.evaluate_all(engine, env, modes, t, x);
+            if let Some(plan) = self.split.as_mut() {
+                plan.fresh = false;
+            } else {
+                self.evaluate_all(engine, env, modes, t, x);
+            }
+        }
+        if self.split.is_some() {
+            if !self.split.as_ref().is_some_and(|p| p.fresh) {
+                self.evaluate_split(engine, env, modes, t, x);
+            }
+            let plan = self.split.as_ref().expect("checked above");
+            out.iter_mut().for_each(|o| *o = 0.0);
+            for &j in &cols {
+                for (&r, &val) in plan.pattern[j].iter().zip(&plan.values[j]) {
+                    out[r] += val;
+                }
+            }
+            self.served += 1;
+            return;
         }
         if let Some(k) = self.colours.iter().position(|c| *c == cols)
             && let Some(p) = &self.products[k]
@@ -116,6 +234,40 @@ impl JacobianCache {
         self.xd.resize(x.len(), Dual64::from(0.0));
         self.yd.resize(x.len(), Dual64::from(0.0));
         super::dual_jac_v(engine, env, modes, t, x, v, out, &mut self.xd, &mut self.yd);
+    }
+
+    /// The whole Jacobian at (x, t) by the split colouring, [`LANES`] colours per pass.
+    fn evaluate_split(&mut self, engine: &Engine, env: &Environment, modes: &Modes, t: f64, x: &[f64]) {
+        let n = x.len();
+        self.xw.resize(n, Wide::from(0.0));
+        self.yw.resize(n, Wide::from(0.0));
+        let plan = self.split.as_mut().expect("split plan set");
+        for first in (0..plan.colours.len()).step_by(LANES) {
+            let last = (first + LANES).min(plan.colours.len());
+            for (w, &xi) in self.xw.iter_mut().zip(x) {
+                *w = Wide::from(xi);
+            }
+            for (lane, cols) in plan.colours[first..last].iter().enumerate() {
+                for &j in cols {
+                    self.xw[j] = Wide::from(x[j]).derivative(lane);
+                }
+            }
+            let co = engine.rhs_split(env, modes, t, &self.xw, &mut self.yw, &mut self.shares);
+            for (lane, cols) in plan.colours[first..last].iter().enumerate() {
+                for &j in cols {
+                    for (&r, val) in plan.pattern[j].iter().zip(plan.values[j].iter_mut()) {
+                        *val = match (plan.summed[r], plan.owner[j]) {
+                            (true, Some(k)) => {
+                                let d = engine.summed_row_derivative(r, k, &self.shares[k], &co).expect("a summed row");
+                                lane_value(&d.eps, lane)
+                            }
+                            _ => lane_value(&self.yw[r].eps, lane),
+                        };
+                    }
+                }
+            }
+        }
+        plan.fresh = true;
     }
 
     /// Evaluate every learnt colour at (x, t), [`LANES`] per pass.
@@ -212,5 +364,82 @@ mod tests {
         let mut out = vec![0.0; n];
         cache.jac_v(engine, env, &modes, 0.0, &y0, &v, &mut out);
         assert_eq!(out, direct(&y0, &v));
+    }
+
+    /// The split colouring's Jacobian equals the column-by-column one (single-tangent
+    /// products with each unit vector) on the MWM, on the MWM with the mechanisms that enter
+    /// the summed rows (transient friction, blowby) and on a 16-cylinder engine, with every
+    /// mode on and with the modes of a running transient, and it needs fewer colours than
+    /// the plain colouring (26 → 19 on the MWM, 56 → 19 on 16 cylinders).
+    #[test]
+    fn split_colouring_gives_the_column_by_column_jacobian_with_fewer_colours() {
+        use crate::config::model::{BlowbyCfg, TransientFrictionCfg};
+        use crate::config::{DEFAULT_MODEL_JSON, DEFAULT_SCENARIO_JSON, model_from_str, scenario_from_str};
+        use crate::solver::sparsity::{greedy_colouring, probe_columns, probe_jac_v};
+        let mwm = model_from_str(DEFAULT_MODEL_JSON, "embedded").unwrap();
+        let mut with_mech = mwm.clone();
+        with_mech.mechanisms.transient_friction =
+            Some(TransientFrictionCfg { c: 0.4, alpha_max_rad_s2: 200.0, filter_time_s: 0.1 });
+        with_mech.mechanisms.blowby = Some(BlowbyCfg { area_mm2: 0.5 });
+        let sixteen = crate::sim::study::derived_model(&mwm, 16);
+        let scenario = scenario_from_str(DEFAULT_SCENARIO_JSON, "embedded").unwrap();
+        for (label, model, plain_colours) in
+            [("MWM", &mwm, 26), ("MWM + mechanisms", &with_mech, 0), ("16 cylinders", &sixteen, 56)]
+        {
+            let sim = crate::sim::Simulation::new(model, &scenario, None).unwrap();
+            let (engine, env) = (&sim.engine, &sim.env);
+            let y0 = sim.initial_guess();
+            let n = y0.len();
+            let mut probe_modes = Modes::new(engine, y0[engine.layout.crank]);
+            probe_modes.all_on();
+            let pattern = probe_columns(n, |v, out| probe_jac_v(engine, env, &probe_modes, 0.0, &y0, v, out));
+            let plain = greedy_colouring(&pattern).iter().max().unwrap() + 1;
+            if plain_colours > 0 {
+                assert_eq!(plain, plain_colours, "{label}: plain colouring");
+            }
+            let mut cache = JacobianCache::default();
+            cache.set_pattern(engine, pattern.clone());
+            assert_eq!(cache.split_colours(), Some(19), "{label}");
+            // A running transient: speed and rack free, cylinder 1 injecting and burning.
+            let mut running = Modes::new(engine, y0[engine.layout.crank]);
+            running.hold_speed = false;
+            running.hold_rack = false;
+            running.transient = true;
+            running.cyl[0].injecting = true;
+            running.cyl[0].inj_rate_per_rad = 1e-4;
+            running.cyl[0].burning = true;
+            let mut y1 = y0.clone();
+            y1[engine.layout.crank] += 0.3;
+            for (modes, x) in [(&probe_modes, &y0), (&running, &y0), (&running, &y1)] {
+                let (mut xd, mut yd) = (vec![Dual64::from(0.0); n], vec![Dual64::from(0.0); n]);
+                let mut checked_summed = 0;
+                for j in 0..n {
+                    let mut v = vec![0.0; n];
+                    v[j] = 1.0;
+                    let mut got = vec![0.0; n];
+                    cache.jac_v(engine, env, modes, 0.0, x, &v, &mut got);
+                    let mut want = vec![0.0; n];
+                    super::super::dual_jac_v(engine, env, modes, 0.0, x, &v, &mut want, &mut xd, &mut yd);
+                    for &r in &pattern[j] {
+                        let (a, b) = (got[r], want[r]);
+                        assert!(
+                            (a - b).abs() <= 1e-12 * a.abs().max(b.abs()),
+                            "{label}: J[{}, {}] = {a}, column by column {b}",
+                            engine.layout.names[r],
+                            engine.layout.names[j]
+                        );
+                        let plan = cache.split.as_ref().unwrap();
+                        if plan.summed[r] && plan.owner[j].is_some() && b != 0.0 {
+                            checked_summed += 1;
+                        }
+                    }
+                    // Outside the pattern the product is zero.
+                    for r in (0..n).filter(|r| !pattern[j].contains(r)) {
+                        assert_eq!(want[r], 0.0, "{label}: entry ({r}, {j}) outside the pattern");
+                    }
+                }
+                assert!(checked_summed > 5 * engine.n_cyl, "{label}: {checked_summed} summed-row entries");
+            }
+        }
     }
 }

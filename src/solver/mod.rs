@@ -320,11 +320,19 @@ pub fn integrate(
     // diffsol asks for one product per colour of its Jacobian colouring, all at one state:
     // the cache evaluates them several colours per pass (see `jacobian_cache`).
     let jac_cache = RefCell::new(JacobianCache::default());
+    // The pattern diffsol probes (the NaN rows of each column's product), for the cache's
+    // split colouring.
+    let probed = RefCell::new(vec![None::<Vec<usize>>; n]);
     let jac_v = |x: &[f64], _p: &[f64], t: f64, v: &[f64], y: &mut [f64]| {
         let m = modes.borrow();
         if m.probe_valves_open {
             // Only while the builder probes the sparsity pattern (see `sparsity`).
             sparsity::probe_jac_v(engine, env, &m, t, x, v, y);
+            let mut nan = v.iter().enumerate().filter(|(_, a)| a.is_nan());
+            if let (Some((j, _)), None) = (nan.next(), nan.next()) {
+                probed.borrow_mut()[j] =
+                    Some(y.iter().enumerate().filter(|(_, a)| a.is_nan()).map(|(i, _)| i).collect());
+            }
         } else {
             jac_cache.borrow_mut().jac_v(engine, env, &m, t, x, v, y);
         }
@@ -351,6 +359,10 @@ pub fn integrate(
             match built {
                 Err(e) => Err(driver.failure(t0, y0, &vec![0.0; n], format!("cannot build the problem: {e}"), None)),
                 Ok(mut $p) => {
+                    let pattern: Option<Vec<Vec<usize>>> = probed.borrow_mut().drain(..).collect();
+                    if let Some(pattern) = pattern {
+                        jac_cache.borrow_mut().set_pattern(engine, pattern);
+                    }
                     $p.ode_options.max_number_timesteps = usize::MAX / 2;
                     $p.ode_options.min_timestep_shrink = Some(MIN_STEP_SHRINK);
                     let r = match $make {

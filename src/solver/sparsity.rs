@@ -90,6 +90,39 @@ pub fn probe_columns(n: usize, mut jac_v: impl FnMut(&[f64], &mut [f64])) -> Vec
         .collect()
 }
 
+/// Greedy distance-2 colouring of the columns of a sparse matrix given as the rows of each
+/// column: two columns that have a non-zero in the same row get different colours, so the
+/// columns of one colour can be recovered from a single product `J·Σ e_j` (each row of the
+/// product belongs to at most one of them). Columns are coloured in natural order, each with
+/// the smallest colour not used by a column it shares a row with (Curtis–Powell–Reid).
+/// The result is not minimal in general but is for banded and block structures like the
+/// engine's; `n_colours` is at most the largest number of non-zeros in a row times the
+/// largest number in a column.
+pub fn greedy_colouring(cols: &[Vec<usize>]) -> Vec<usize> {
+    let n_rows = cols.iter().flatten().map(|r| r + 1).max().unwrap_or(0);
+    // The columns that have a non-zero in each row.
+    let mut cols_of_row = vec![Vec::new(); n_rows];
+    for (j, rows) in cols.iter().enumerate() {
+        for &r in rows {
+            cols_of_row[r].push(j);
+        }
+    }
+    let mut colour = vec![usize::MAX; cols.len()];
+    // forbidden[c] == j marks colour c as used by a neighbour of column j.
+    let mut forbidden = vec![usize::MAX; cols.len() + 1];
+    for j in 0..cols.len() {
+        for &r in &cols[j] {
+            for &k in &cols_of_row[r] {
+                if colour[k] != usize::MAX {
+                    forbidden[colour[k]] = j;
+                }
+            }
+        }
+        colour[j] = (0..).find(|&c| forbidden[c] != j).unwrap_or(0);
+    }
+    colour
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
