@@ -244,14 +244,7 @@ impl JacobianCache {
         let plan = self.split.as_mut().expect("split plan set");
         for first in (0..plan.colours.len()).step_by(LANES) {
             let last = (first + LANES).min(plan.colours.len());
-            for (w, &xi) in self.xw.iter_mut().zip(x) {
-                *w = Wide::from(xi);
-            }
-            for (lane, cols) in plan.colours[first..last].iter().enumerate() {
-                for &j in cols {
-                    self.xw[j] = Wide::from(x[j]).derivative(lane);
-                }
-            }
+            seed_lanes(&mut self.xw, x, &plan.colours[first..last]);
             let co = engine.rhs_split(env, modes, t, &self.xw, &mut self.yw, &mut self.shares);
             for (lane, cols) in plan.colours[first..last].iter().enumerate() {
                 for &j in cols {
@@ -277,14 +270,7 @@ impl JacobianCache {
         self.yw.resize(n, Wide::from(0.0));
         for first in (0..self.colours.len()).step_by(LANES) {
             let last = (first + LANES).min(self.colours.len());
-            for (w, &xi) in self.xw.iter_mut().zip(x) {
-                *w = Wide::from(xi);
-            }
-            for (lane, cols) in self.colours[first..last].iter().enumerate() {
-                for &j in cols {
-                    self.xw[j] = Wide::from(x[j]).derivative(lane);
-                }
-            }
+            seed_lanes(&mut self.xw, x, &self.colours[first..last]);
             engine.rhs(env, modes, t, &self.xw, &mut self.yw);
             for (lane, k) in (first..last).enumerate() {
                 let p = self.products[k].get_or_insert_with(|| vec![0.0; n]);
@@ -292,6 +278,19 @@ impl JacobianCache {
                     *o = lane_value(&y.eps, lane);
                 }
             }
+        }
+    }
+}
+
+/// Set `xw` to the state `x` with tangent `lane` on the columns of `colours[lane]`, one colour
+/// per lane (at most [`LANES`]).
+fn seed_lanes(xw: &mut [Wide], x: &[f64], colours: &[Vec<usize>]) {
+    for (w, &xi) in xw.iter_mut().zip(x) {
+        *w = Wide::from(xi);
+    }
+    for (lane, cols) in colours.iter().enumerate() {
+        for &j in cols {
+            xw[j] = Wide::from(x[j]).derivative(lane);
         }
     }
 }
