@@ -229,6 +229,9 @@ pub struct GasModel {
     /// inversion's starting point ([`GasModel::t_guess`]).
     guess_u_air: [f64; GUESS_INTERVALS + 1],
     guess_u_slope: [f64; GUESS_INTERVALS + 1],
+    /// 1/c_v(T_j, x) ≈ dT/du at the same nodes needs c_v = air + x · slope [J/(kg K)].
+    guess_cv_air: [f64; GUESS_INTERVALS + 1],
+    guess_cv_slope: [f64; GUESS_INTERVALS + 1],
 }
 
 /// Temperature joining the two ranges of every species of [`GasModel`] \[K\]. The mixture
@@ -279,7 +282,7 @@ impl<S: Scalar> MixPoly<S> {
 }
 
 /// Number of intervals of the table behind [`GasModel::t_guess`].
-const GUESS_INTERVALS: usize = 64;
+const GUESS_INTERVALS: usize = 128;
 
 /// Node spacing of that table \[K\]: [`T_MIN_INVERSION`] to [`T_MAX_INVERSION`].
 const GUESS_DT: f64 = (T_MAX_INVERSION - T_MIN_INVERSION) / GUESS_INTERVALS as f64;
@@ -379,6 +382,8 @@ impl GasModel {
         let m = |t: f64| &mix[usize::from(t > T_MID)];
         let guess_u_air = std::array::from_fn(|j| m(node(j)).air.h(node(j)) - r_air * node(j));
         let guess_u_slope = std::array::from_fn(|j| m(node(j)).slope.h(node(j)) - r_slope * node(j));
+        let guess_cv_air = std::array::from_fn(|j| m(node(j)).air.cp(node(j)) - r_air);
+        let guess_cv_slope = std::array::from_fn(|j| m(node(j)).slope.cp(node(j)) - r_slope);
         Self {
             species,
             r_species,
@@ -393,6 +398,8 @@ impl GasModel {
             mix,
             guess_u_air,
             guess_u_slope,
+            guess_cv_air,
+            guess_cv_slope,
         }
     }
 
@@ -631,11 +638,15 @@ impl GasModel {
     }
 
     /// Starting temperature for the inversion of u_s(T, x) = u \[K\], for `u` [J/kg] and `x` [-]:
-    /// linear interpolation in a table of u_s(T_j, x) at 65 nodes from 150 K to 6000 K
-    /// (91.4 K apart; the interval by bisection). The interpolation error is below
-    /// (ΔT²/8)·max|cv'|/cv ≈ 0.4 K, so Newton needs two steps from it. Outside the table the
-    /// end interval is continued; a non-finite result (NaN input) is passed on, which
-    /// [`GasModel::temperature_from_u`] replaces by its default start.
+    /// in a table of u_s(T_j, x) and c_v(T_j, x) at 129 nodes from 150 K to 6000 K (45.7 K
+    /// apart; the interval by bisection), the cubic Hermite interpolant of T(u) through the
+    /// interval's ends with slopes dT/du = 1/c_v. Its error is at most 4.2e-5 K (measured by
+    /// the test below for 0 ≤ x ≤ 1.2 x_st; 6.6e-4 K with 65 nodes), below the 2.2e-4 K from
+    /// which [`GasModel::temperature_from_u`]'s Newton iteration stops after one step, where
+    /// linear interpolation in the old 65-node table (0.4 K) needed two. In the interval
+    /// holding T_MID = 1000 K, where the fits' c_v' jumps, it is 4.6e-4 K. Outside
+    /// the table the end interval is continued linearly; a non-finite result (NaN input) is
+    /// passed on, which [`GasModel::temperature_from_u`] replaces by its default start.
     pub fn t_guess(&self, u: f64, x: f64) -> f64 {
         let u_at = |j: usize| x * self.guess_u_slope[j] + self.guess_u_air[j];
         // Largest j < GUESS_INTERVALS with u_s(T_j) ≤ u (0 if none): u_s increases with T.
@@ -649,7 +660,19 @@ impl GasModel {
             }
         }
         let (u0, u1) = (u_at(lo), u_at(lo + 1));
-        T_MIN_INVERSION + (lo as f64 + (u - u0) / (u1 - u0)) * GUESS_DT
+        let du = u1 - u0;
+        let s = (u - u0) / du;
+        let t0 = T_MIN_INVERSION + lo as f64 * GUESS_DT;
+        if !(0.0..=1.0).contains(&s) {
+            return t0 + s * GUESS_DT;
+        }
+        // Hermite basis on [0, 1]; the slopes in T per unit s are du/c_v.
+        let cv_at = |j: usize| x * self.guess_cv_slope[j] + self.guess_cv_air[j];
+        let (m0, m1) = (du / cv_at(lo), du / cv_at(lo + 1));
+        let (s2, s3) = (s * s, s * s * s);
+        let h01 = 3.0 * s2 - 2.0 * s3;
+        let (h10, h11) = (s3 - 2.0 * s2 + s, s3 - s2);
+        t0 + h01 * GUESS_DT + h10 * m0 + h11 * m1
     }
 
     /// Safeguarded Newton iteration of [`GasModel::temperature_from_u`], in f64 \[K\].
@@ -900,12 +923,20 @@ mod tests {
     fn t_guess_is_within_half_a_kelvin_and_state_from_u_inverts() {
         let gas = GasModel::diesel();
         let mut worst: f64 = 0.0;
+        // Outside the table interval that holds T_MID (where c_v' jumps): the one-step bound.
+        let mid_interval =
+            |t: f64| ((t - T_MIN_INVERSION) / GUESS_DT).floor() == ((T_MID - T_MIN_INVERSION) / GUESS_DT).floor();
+        let mut worst_smooth: f64 = 0.0;
         for k in 0..=6 {
             let x = 1.2 * gas.x_stoich() * k as f64 / 6.0;
             let mut t = 150.0;
             while t <= 6000.0 {
                 let u = gas.u_sensible(t, x);
-                worst = worst.max((gas.t_guess(u, x) - t).abs());
+                let err = (gas.t_guess(u, x) - t).abs();
+                worst = worst.max(err);
+                if !mid_interval(t) {
+                    worst_smooth = worst_smooth.max(err);
+                }
                 if (t - 1000.0).abs() > 1.0 {
                     let (tb, h, cp) = gas.state_from_u(u, x);
                     assert!((tb - t).abs() < 1e-9, "T {tb} vs {t}");
@@ -915,8 +946,10 @@ mod tests {
                 t += 7.3;
             }
         }
-        println!("t_guess: max |error| {worst:.3} K");
+        println!("t_guess: max |error| {worst:.3e} K, {worst_smooth:.3e} K outside the T_MID interval");
         assert!(worst < 0.5, "{worst}");
+        // Below the 2.2e-4 K from which Newton stops after one step (solve_t_f64).
+        assert!(worst_smooth < 2.2e-4, "{worst_smooth}");
     }
 
     #[test]

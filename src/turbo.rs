@@ -653,6 +653,18 @@ impl CompLine {
     }
 }
 
+/// Where a point lies on the map ([`Compressor::map_position`]): ν = N/N_max, PR on the
+/// map's axis, PR at the surge and choke ends of the speed line, and the line heads there
+/// ([`Compressor::line_head`]).
+struct MapPosition<S> {
+    nu: S,
+    pr_map: S,
+    pr_s: S,
+    pr_c: S,
+    h_s: f64,
+    h_c: f64,
+}
+
 /// Where a speed line is read: at β, or at its surge (β = 0) or choke (β = 1) end. The ends
 /// are the tabulated end points, read directly (what the PCHIPs give there, exactly).
 #[derive(Clone, Copy)]
@@ -808,18 +820,33 @@ impl Compressor {
         pchip_local(&self.nu, i, |k| self.lines[k].head(on), nu)
     }
 
-    /// Pressure ratio (map axis, unscaled) on the speed line ν ≥ 0 at `on`.
-    fn pr_at<S: Scalar>(&self, nu: S, on: On<S>) -> S {
+    /// The head variable the speed line ν ≥ 0 is inverted in, at `on` [-]: the isentropic
+    /// head h = PR^κ − 1 (κ = (γ−1)/γ) for ν₀ ≤ ν ≤ 1 (ν² times the PCHIP of h/ν² across the
+    /// lines) and below ν₀ (ν² times the lowest line's h/ν²); above ν = 1 the top line's
+    /// head, which [`Self::pr_of_line_head`] scales by ν^1.2. Why a head and not PR: PR is a
+    /// fixed increasing function of it, so β solves PR(β) = PR* exactly where it solves
+    /// h(β) = h*, and the inversion's iterations need no `powf`.
+    fn line_head<S: Scalar>(&self, nu: S, on: On<S>) -> S {
         let nu0 = self.nu[0];
         if nu.re() < nu0 {
-            pr_from_head(nu * nu * self.lines[0].head(on))
+            nu * nu * self.lines[0].head(on)
         } else if nu.re() > 1.0 {
-            let top = self.lines.len() - 1;
-            let pr_top = pr_from_head(self.lines[top].head(on));
-            (pr_top - 1.0) * nu.powf(1.2) + 1.0
+            self.lines[self.lines.len() - 1].head(on)
         } else {
-            pr_from_head(nu * nu * self.head_interp(nu, on))
+            nu * nu * self.head_interp(nu, on)
         }
+    }
+
+    /// PR from the line head `h` of [`Self::line_head`] at ν: `(h + 1)^(1/κ)`, above ν = 1
+    /// OpenWAM's `(PR_top − 1) ν^1.2 + 1`.
+    fn pr_of_line_head<S: Scalar>(&self, nu: S, h: S) -> S {
+        if nu.re() > 1.0 { (pr_from_head(h) - 1.0) * nu.powf(1.2) + 1.0 } else { pr_from_head(h) }
+    }
+
+    /// The inverse of [`Self::pr_of_line_head`]: the line head whose PR at ν is `pr`.
+    fn line_head_of_pr<S: Scalar>(&self, nu: S, pr: S) -> S {
+        let pr_line = if nu.re() > 1.0 { (pr - 1.0) / nu.powf(1.2) + 1.0 } else { pr };
+        pr_line.powf(K_MAP) - 1.0
     }
 
     /// (ṁ_corr, PR, η) on the speed line ν ≥ 0 at β (map axes, unscaled).
@@ -855,18 +882,20 @@ impl Compressor {
         }
     }
 
-    /// Solves PR(β; ν) = target for β ∈ (0, 1) in f64 (safeguarded Newton with bisection),
-    /// given PR(0) = `pr_surge` > target > PR(1) = `pr_choke`. Returns β and ∂PR/∂β at β.
-    fn invert_beta(&self, nu: f64, target: f64, pr_surge: f64, pr_choke: f64) -> (f64, f64) {
+    /// Solves h(β; ν) = target for β ∈ (0, 1) in f64 (safeguarded Newton with bisection),
+    /// h the line head of [`Self::line_head`], given h(0) = `h_surge` > target > h(1) =
+    /// `h_choke`. Returns β and ∂h/∂β at β. Converged when |h − target| ≤ 1e-14 κ (1 + target),
+    /// which is |PR − PR*| ≤ 1e-14 PR* below ν = 1 (dPR/dh = PR/(κ (1 + h))).
+    fn invert_beta(&self, nu: f64, target: f64, h_surge: f64, h_choke: f64) -> (f64, f64) {
         let (mut lo, mut hi) = (0.0_f64, 1.0_f64);
         let eval = |b: f64| {
-            let v = self.pr_at(Dual64::from(nu), On::Beta(Dual64::new(b, 1.0)));
+            let v = self.line_head(Dual64::from(nu), On::Beta(Dual64::new(b, 1.0)));
             (v.re - target, v.eps)
         };
-        let (g0, g1) = (pr_surge - target, pr_choke - target);
+        let (g0, g1) = (h_surge - target, h_choke - target);
         let mut b = if g0 - g1 > 0.0 { g0 / (g0 - g1) } else { 0.5 };
         b = b.clamp(1e-6, 1.0 - 1e-6);
-        let tol = 1e-14 * target.abs().max(1.0);
+        let tol = 1e-14 * K_MAP * (1.0 + target.abs());
         let mut last = (b, -1.0);
         for _ in 0..200 {
             let (g, dg) = eval(b);
@@ -888,12 +917,13 @@ impl Compressor {
         last
     }
 
-    /// Where (`n_corr_rpm` \[rpm\], `pr` [-]) lies on the map, without reading it:
-    /// (ν = N/N_max, PR_map, PR_surge(ν), PR_choke(ν)), the pressure ratios on the map's axis
-    /// (unscaled; see [`Compressor::compressor_point`]), N < 0 taken as 0. Counts in `counter`
+    /// Where (`n_corr_rpm` \[rpm\], `pr` [-]) lies on the map, without inverting it:
+    /// ν = N/N_max, PR_map, PR_surge(ν), PR_choke(ν), the pressure ratios on the map's axis
+    /// (unscaled; see [`Compressor::compressor_point`]), and the line heads at surge and
+    /// choke; N < 0 taken as 0. Counts in `counter`
     /// each way the point lies outside the map (below or above its speed range, left of
     /// surge, right of choke).
-    fn map_position<S: Scalar>(&self, n_corr_rpm: S, pr: S, counter: &ExtrapCounter) -> (S, S, S, S) {
+    fn map_position<S: Scalar>(&self, n_corr_rpm: S, pr: S, counter: &ExtrapCounter) -> MapPosition<S> {
         let n = if n_corr_rpm.re() > 0.0 { n_corr_rpm } else { c(0.0) };
         let nu = n / self.n_max_rpm;
         if nu.re() < self.nu[0] {
@@ -902,14 +932,14 @@ impl Compressor {
             bump(&counter.above_max_speed);
         }
         let pr_map = (pr - 1.0) / self.scale.pr + 1.0;
-        let pr_s = self.pr_at(nu, On::Surge);
-        let pr_c = self.pr_at(nu, On::Choke);
+        let (h_s, h_c) = (self.line_head(nu, On::Surge), self.line_head(nu, On::Choke));
+        let (pr_s, pr_c) = (self.pr_of_line_head(nu, h_s), self.pr_of_line_head(nu, h_c));
         if pr_map.re() > pr_s.re() * (1.0 + 1e-12) {
             bump(&counter.left_of_surge);
         } else if pr_map.re() < pr_c.re() * (1.0 - 1e-12) {
             bump(&counter.right_of_choke);
         }
-        (nu, pr_map, pr_s, pr_c)
+        MapPosition { nu, pr_map, pr_s, pr_c, h_s: h_s.re(), h_c: h_c.re() }
     }
 
     /// Count in `counter` the ways the point (`n_corr_rpm` \[rpm\], `pr` [-]) lies outside
@@ -922,9 +952,10 @@ impl Compressor {
     /// Compressor map look-up: corrected mass flow and isentropic efficiency at corrected
     /// speed `n_corr_rpm` \[rpm\] and total-to-total pressure ratio `pr` = p02/p01 [-].
     ///
-    /// Inside the map: PR(β; N) is inverted for β (f64 safeguarded Newton, then one Newton
-    /// step in `S` so the dual parts carry the exact implicit derivative
-    /// dβ = −(∂PR/∂N dN − dPR)/(∂PR/∂β)); then ṁ(β; N), η(β; N). Outside (each counted in
+    /// Inside the map: PR(β; N) = PR is inverted for β in the line head h(β; N) = h(PR)
+    /// (f64 safeguarded Newton, then one Newton step in `S` so the dual parts carry the
+    /// exact implicit derivative dβ = −(∂h/∂N dN − dh(PR))/(∂h/∂β)); then ṁ(β; N),
+    /// η(β; N). Outside (each counted in
     /// `counter`):
     /// * N < N_min, N > N_max: see the speed-line extrapolation (similarity below, OpenWAM
     ///   (N/N_max)^1.2 above); N < 0 is treated as 0;
@@ -940,7 +971,7 @@ impl Compressor {
     /// [`MapScale`]: the map is read at PR_map = 1 + (PR − 1)/scale.pr, ṁ × scale.flow,
     /// η × scale.eta; η ≥ [`ETA_C_MIN`].
     pub fn compressor_point<S: Scalar>(&self, n_corr_rpm: S, pr: S, counter: &ExtrapCounter) -> CompressorPoint<S> {
-        let (nu, pr_map, pr_s, pr_c) = self.map_position(n_corr_rpm, pr, counter);
+        let MapPosition { nu, pr_map, pr_s, pr_c, h_s, h_c } = self.map_position(n_corr_rpm, pr, counter);
         let nu0 = self.nu[0];
         let nu0_4 = nu0.powi(4);
         let k_pass = c::<S>(K_PASSAGE * nu0_4) / (nu.powi(4) + nu0_4);
@@ -955,9 +986,10 @@ impl Compressor {
             let k = m_c / dp_ch + k_pass;
             (m_c + k * (pr_c - pr_map), eta_c)
         } else {
-            let (b0, dg) = self.invert_beta(nu.re(), pr_map.re(), pr_s.re(), pr_c.re());
+            let h_map = self.line_head_of_pr(nu, pr_map);
+            let (b0, dg) = self.invert_beta(nu.re(), h_map.re(), h_s, h_c);
             let beta = if dg.is_finite() && dg.abs() > 1e-300 {
-                let g = self.pr_at(nu, On::Beta(c::<S>(b0))) - pr_map;
+                let g = self.line_head(nu, On::Beta(c::<S>(b0))) - h_map;
                 c::<S>(b0) - g / dg
             } else {
                 c::<S>(b0)
@@ -1956,7 +1988,7 @@ mod tests {
         for nu in [0.1, cmp.nu[0], 0.5, 0.77, 1.0, 1.1] {
             for (end, b) in [(On::Surge, 0.0), (On::Choke, 1.0)] {
                 assert_eq!(cmp.line_point(nu, end), cmp.line_point(nu, On::Beta(b)), "nu {nu} beta {b}");
-                assert_eq!(cmp.pr_at(nu, end), cmp.pr_at(nu, On::Beta(b)), "nu {nu} beta {b}");
+                assert_eq!(cmp.line_head(nu, end), cmp.line_head(nu, On::Beta(b)), "nu {nu} beta {b}");
             }
             for b in [0.0, 0.13, 0.5, 0.91, 1.0] {
                 for l in &cmp.lines {

@@ -246,9 +246,9 @@ impl Engine {
             let o = l.cyl[k];
             let m = &modes.cyl[k];
             let phi = theta - self.phase[k];
-            let v_mc = self.geom.volume(phi) - self.v_pc;
-            let dxdth = self.geom.dx_dtheta(phi);
-            let d2x = self.geom.d2x_dtheta2(phi);
+            let slider = self.geom.slider(phi);
+            let v_mc = slider.x * self.geom.piston_area() + self.geom.v_clearance - self.v_pc;
+            let (dxdth, d2x) = (slider.dx, slider.d2x);
             let dvdt = dxdth * omega * self.geom.piston_area();
             let mc = self.gas_state(&y[o + cyl::MC..], v_mc);
             let mut p_mc = Port::zero();
@@ -321,7 +321,7 @@ impl Engine {
                 &comb,
             );
             let (h_mc, h_pc, radiating) = (ht.h_main, ht.h_pre, ht.radiation);
-            let liner_area = (self.geom.displacement(phi) + self.liner_land) * (PI * self.geom.bore);
+            let liner_area = (slider.x + self.liner_land) * (PI * self.geom.bore);
             let q_head = self.wall_heat(h_mc, c(self.head_area), mc.t, tw[0], radiating);
             let q_piston = self.wall_heat(h_mc, c(self.piston_ht_area), mc.t, tw[2], radiating);
             let q_liner = self.wall_heat(h_mc, liner_area, mc.t, tw[4], radiating);

@@ -15,6 +15,18 @@ pub struct CrankGeometry {
     pub v_clearance: f64,
 }
 
+/// Piston position and its crank-angle derivatives at one crank angle
+/// ([`CrankGeometry::slider`]).
+#[derive(Clone, Copy, Debug)]
+pub struct Slider<S> {
+    /// Displacement from TDC x [m].
+    pub x: S,
+    /// dx/dθ [m/rad].
+    pub dx: S,
+    /// d²x/dθ² [m/rad²].
+    pub d2x: S,
+}
+
 impl CrankGeometry {
     /// From bore, stroke, rod [m] and compression ratio: V_c = V_d/(CR − 1).
     pub fn new(bore: f64, stroke: f64, conrod: f64, compression_ratio: f64) -> Self {
@@ -53,6 +65,25 @@ impl CrankGeometry {
         let c2 = (theta * 2.0).cos();
         (c + (c2 * lam + s.powi(4) * lam.powi(3)) / (q * q.sqrt())) * r
     }
+    /// x(θ), dx/dθ and d²x/dθ² together ([`Self::displacement`], [`Self::dx_dtheta`],
+    /// [`Self::d2x_dtheta2`]; same equations and units) from one `sin_cos` and one square
+    /// root, with cos 2θ = 1 − 2 sin²θ. Why: the right-hand side needs all three for every
+    /// cylinder at every evaluation, and computed apart they took five sines, five cosines
+    /// and four roots.
+    pub fn slider<S: Scalar>(&self, theta: S) -> Slider<S> {
+        let r = 0.5 * self.stroke;
+        let lam = r / self.conrod;
+        let (s, c) = theta.sin_cos();
+        let s2 = s * s;
+        let q = -s2 * (lam * lam) + 1.0;
+        let sq = q.sqrt();
+        let c2 = -s2 * 2.0 + 1.0;
+        Slider {
+            x: (-c + 1.0) * r + (-sq + 1.0) * self.conrod,
+            dx: s * r * (c * lam / sq + 1.0),
+            d2x: (c + (c2 * lam + s2 * s2 * lam.powi(3)) / (q * sq)) * r,
+        }
+    }
     /// Cylinder volume V(θ) = V_c + A_p x(θ) [m³].
     pub fn volume<S: Scalar>(&self, theta: S) -> S {
         self.displacement(theta) * self.piston_area() + self.v_clearance
@@ -80,6 +111,22 @@ mod tests {
         assert!((g.volume(PI / 2.0_f64) - 1.7325e-3).abs() < 1e-7);
         assert!((g.volume(PI) - 2.9368e-3).abs() < 1e-7);
         assert!((g.dv_dtheta(PI / 2.0_f64) - 1.3854e-3).abs() < 1e-7);
+    }
+
+    #[test]
+    fn slider_equals_the_separate_functions() {
+        // One sin_cos and cos 2θ = 1 − 2 sin²θ instead of separate calls: the same values to
+        // round-off over a whole cycle, for f64 and through dual numbers.
+        let g = mwm();
+        for k in 0..=144 {
+            let th = -2.0 * PI + k as f64 * PI / 36.0 + 0.013;
+            let s = g.slider(th);
+            assert!((s.x - g.displacement(th)).abs() < 1e-15, "x at {th}");
+            assert!((s.dx - g.dx_dtheta(th)).abs() < 1e-15, "dx at {th}");
+            assert!((s.d2x - g.d2x_dtheta2(th)).abs() < 1e-14, "d2x at {th}");
+            let d = g.slider(crate::scalar::Dual64::new(th, 1.0));
+            assert!((d.x.eps - s.dx).abs() < 1e-14 && (d.dx.eps - s.d2x).abs() < 1e-13, "duals at {th}");
+        }
     }
 
     #[test]

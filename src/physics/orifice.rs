@@ -31,21 +31,23 @@ pub fn mass_flux_forward<S: Scalar>(up: &Donor<S>, p_down: S) -> S {
     let g = up.gamma;
     let pr = p_down / up.p;
     let base = up.p / (up.r * up.t).sqrt();
-    // The critical ratio only chooses the branch: its real part is enough.
-    let gr = g.re();
-    let pr_crit = (2.0 / (gr + 1.0)).powf(gr / (gr - 1.0));
-    // pr^((γ−1)/γ) = pr / pr^(1/γ): one power instead of two.
-    let unchoked = |pr: S| -> S {
-        let a = (pr.ln() / g).exp();
+    // pr^(1/γ), and pr^((γ−1)/γ) = pr / pr^(1/γ): one power instead of two. The flow is
+    // choked where pr ≤ (2/(γ+1))^(γ/(γ−1)), that is where pr^((γ−1)/γ) ≤ 2/(γ+1): the
+    // same test without a third power (it only chooses the branch: real parts suffice).
+    // pr = 0 gives 0/0 = NaN here: choked, as before.
+    let unchoked = |pr: S, a: S| -> S {
         let inner = (-(pr / a) + 1.0) * (g * 2.0 / (g - 1.0));
         a * inner.sqrt()
     };
-    let psi = if pr.re() <= pr_crit {
+    let a = (pr.ln() / g).exp();
+    let ratio = (pr / a).re();
+    let psi = if ratio.is_nan() || ratio <= 2.0 / (g.re() + 1.0) {
         g.sqrt() * ((g + 1.0).recip() * 2.0).powd((g + 1.0) / ((g - 1.0) * 2.0))
     } else if pr.re() < PR_LINEAR {
-        unchoked(pr)
+        unchoked(pr, a)
     } else {
-        unchoked(c::<S>(PR_LINEAR)) * (-pr + 1.0) / (1.0 - PR_LINEAR)
+        let pl = c::<S>(PR_LINEAR);
+        unchoked(pl, (pl.ln() / g).exp()) * (-pr + 1.0) / (1.0 - PR_LINEAR)
     };
     base * psi
 }
@@ -89,6 +91,21 @@ mod tests {
         let b = mass_flux_forward(&up, 1e5 * (PR_LINEAR + 1e-12));
         assert!((a - b).abs() / a < 1e-6);
         assert!(mass_flux_forward(&up, 1e5).abs() < 1e-12);
+    }
+
+    #[test]
+    fn choked_exactly_below_the_critical_ratio_and_at_zero_back_pressure() {
+        // The branch is chosen by pr^((γ−1)/γ) ≤ 2/(γ+1), not by pr ≤ pr_crit: the two must
+        // agree, so the flux is the choked constant just below pr_crit and rises above it
+        // (it decreases with pr on the unchoked branch), and p_down = 0 is choked, finite.
+        let up = air(1e5, 300.0);
+        let pc = (2.0_f64 / 2.4).powf(1.4 / 0.4);
+        let choked = mass_flux_forward(&up, 0.0);
+        assert!(choked.is_finite() && choked > 0.0, "{choked}");
+        assert_eq!(mass_flux_forward(&up, 1e5 * pc * (1.0 - 1e-6)), choked);
+        assert_eq!(mass_flux_forward(&up, 1e5 * 0.1), choked);
+        let above = mass_flux_forward(&up, 1e5 * pc * (1.0 + 1e-6));
+        assert!(above != choked && (above / choked - 1.0).abs() < 1e-9, "{above} vs {choked}");
     }
 
     #[test]

@@ -123,6 +123,9 @@ struct Runner<'s> {
     rec: Recorder,
     steady_cycles: Vec<CycleRecord>,
     last_y: Vec<f64>,
+    /// Whether each state is a gas mass, which must stay positive (checked every step;
+    /// worked out once from the layout's names and units, not per step).
+    positive_mass: Vec<bool>,
     last_t: f64,
     t_end: f64,
     do_transient: bool,
@@ -324,8 +327,8 @@ impl Driver for Runner<'_> {
         self.rec.observe(&self.sim.engine, &self.sim.env, t0, t1, interp, th0, &y1);
         // Guard the physical domain after each accepted step, naming the state.
         let e = &self.sim.engine;
-        for (i, v) in y1.iter().enumerate() {
-            let bad = !v.is_finite() || (e.layout.units[i] == "kg" && e.layout.names[i].ends_with(".m") && *v <= 0.0);
+        for (i, (v, &mass)) in y1.iter().zip(&self.positive_mass).enumerate() {
+            let bad = !v.is_finite() || (mass && *v <= 0.0);
             if bad {
                 return Err(self.failure(
                     t1,
@@ -499,6 +502,9 @@ pub fn run(sim: &Simulation, transient: bool) -> RunResult {
         rec,
         steady_cycles: Vec::new(),
         last_y: y0.clone(),
+        positive_mass: (0..sim.engine.layout.n)
+            .map(|i| sim.engine.layout.units[i] == "kg" && sim.engine.layout.names[i].ends_with(".m"))
+            .collect(),
         last_t: t0,
         t_end: f64::INFINITY,
         do_transient: transient,
