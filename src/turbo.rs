@@ -885,7 +885,8 @@ impl Compressor {
     /// Solves h(β; ν) = target for β ∈ (0, 1) in f64 (safeguarded Newton with bisection),
     /// h the line head of [`Self::line_head`], given h(0) = `h_surge` > target > h(1) =
     /// `h_choke`. Returns β and ∂h/∂β at β. Converged when |h − target| ≤ 1e-14 κ (1 + target),
-    /// which is |PR − PR*| ≤ 1e-14 PR* below ν = 1 (dPR/dh = PR/(κ (1 + h))).
+    /// which is |PR − PR*| ≤ 1e-14 PR* below ν = 1 (dPR/dh = PR/(κ (1 + h))), or when the
+    /// Newton step left is below 1e-8, which the caller then takes.
     fn invert_beta(&self, nu: f64, target: f64, h_surge: f64, h_choke: f64) -> (f64, f64) {
         let (mut lo, mut hi) = (0.0_f64, 1.0_f64);
         let eval = |b: f64| {
@@ -900,7 +901,10 @@ impl Compressor {
         for _ in 0..200 {
             let (g, dg) = eval(b);
             last = (b, dg);
-            if g.abs() <= tol {
+            // Converged when the residual is at round-off, or when the next Newton step is
+            // below 1e-8: the caller's closing Newton step (in `S`) takes it, leaving an error
+            // of about (g''/2g')·1e-16, round-off again.
+            if g.abs() <= tol || (dg.is_finite() && dg != 0.0 && (g / dg).abs() <= 1e-8) {
                 break;
             }
             if g > 0.0 {

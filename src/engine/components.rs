@@ -257,9 +257,20 @@ impl Engine {
     }
 
     /// Friction torque of one cylinder [N m] at its crank angle φ from firing TDC.
-    pub fn cylinder_friction<S: Scalar>(&self, phi: S, omega: S, p_cyl: S, dxdth: S, env: &Environment) -> S {
+    /// `sin_phi` = sin φ [-] (from the slider kinematics).
+    pub fn cylinder_friction<S: Scalar>(
+        &self,
+        phi: S,
+        sin_phi: S,
+        omega: S,
+        p_cyl: S,
+        dxdth: S,
+        env: &Environment,
+    ) -> S {
         match &self.friction {
-            Friction::RezekaHenein(rh) => rh.cylinder_torque(phi, omega, p_cyl, dxdth, env.mu_friction),
+            Friction::RezekaHenein(rh) => {
+                rh.cylinder_torque_with_sin(phi, sin_phi, omega, p_cyl, dxdth, env.mu_friction)
+            }
             Friction::MeanFmep { .. } => S::zero(),
         }
     }

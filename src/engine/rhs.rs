@@ -353,7 +353,7 @@ impl Engine {
             share.torque_gas =
                 (mc.p - env.p_amb) * self.geom.piston_area() * dxdth - omega * omega * dxdth * d2x * self.m_rec;
             inertia_eq += dxdth * dxdth * self.m_rec;
-            share.torque_fric = self.cylinder_friction(phi, omega, mc.p, dxdth, env);
+            share.torque_fric = self.cylinder_friction(phi, slider.sin, omega, mc.p, dxdth, env);
             p_im.add_port(&share.im);
             p_ex[b].add_port(&share.ex);
             torque_gas += share.torque_gas;

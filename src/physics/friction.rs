@@ -466,6 +466,20 @@ impl RezekaHenein {
         dxdtheta: S,
         mu_oil: f64,
     ) -> CylinderFrictionTerms<S> {
+        self.cylinder_terms_with_sin(theta_cyl, theta_cyl.sin(), omega, p_cyl, dxdtheta, mu_oil)
+    }
+
+    /// [`Self::cylinder_terms`] given `sin_theta` = sin θ_cyl as well (the engine has it from
+    /// the slider kinematics, so the sine is not taken twice).
+    pub fn cylinder_terms_with_sin<S: Scalar>(
+        &self,
+        theta_cyl: S,
+        sin_theta: S,
+        omega: S,
+        p_cyl: S,
+        dxdtheta: S,
+        mu_oil: f64,
+    ) -> CylinderFrictionTerms<S> {
         let mu = mu_oil.max(0.0);
         let sgn = smooth_sign(omega, self.omega_sign_eps);
         let abs_dx = smooth_abs(dxdtheta, self.dxdtheta_eps);
@@ -480,7 +494,7 @@ impl RezekaHenein {
             RingFrictionModel::RezekaHenein => {
                 // |U_p| is smoothed (> 0), W > 0, so the square roots stay differentiable.
                 let f1 = ((abs_up * w_top * mu).sqrt() + (abs_up * w_low * mu).sqrt() * n_low) * (self.a1 * circ);
-                let one_minus_sin = soft_floor(S::one() - smooth_abs(theta_cyl.sin(), self.sin_eps), 0.0, 0.0);
+                let one_minus_sin = soft_floor(S::one() - smooth_abs(sin_theta, self.sin_eps), 0.0, 0.0);
                 let f2 = (w_top + w_low * n_low) * one_minus_sin * (self.a2 * circ);
                 (f1 * to_torque, f2 * to_torque)
             }
@@ -512,6 +526,19 @@ impl RezekaHenein {
     /// `p_cyl` [Pa], `dxdtheta` [m/rad], `mu_oil` [Pa s].
     pub fn cylinder_torque<S: Scalar>(&self, theta_cyl: S, omega: S, p_cyl: S, dxdtheta: S, mu_oil: f64) -> S {
         self.cylinder_terms(theta_cyl, omega, p_cyl, dxdtheta, mu_oil).total()
+    }
+
+    /// [`Self::cylinder_torque`] given `sin_theta` = sin θ_cyl as well.
+    pub fn cylinder_torque_with_sin<S: Scalar>(
+        &self,
+        theta_cyl: S,
+        sin_theta: S,
+        omega: S,
+        p_cyl: S,
+        dxdtheta: S,
+        mu_oil: f64,
+    ) -> S {
+        self.cylinder_terms_with_sin(theta_cyl, sin_theta, omega, p_cyl, dxdtheta, mu_oil).total()
     }
 
     /// Term 5, auxiliaries: `T5 = a5 (1 + k5 |ω|) · sgn_s(ω)` [N m], ω [rad/s].

@@ -19,6 +19,8 @@ pub struct CrankGeometry {
 /// ([`CrankGeometry::slider`]).
 #[derive(Clone, Copy, Debug)]
 pub struct Slider<S> {
+    /// sin θ [-].
+    pub sin: S,
     /// Displacement from TDC x [m].
     pub x: S,
     /// dx/dθ [m/rad].
@@ -79,6 +81,7 @@ impl CrankGeometry {
         let sq = q.sqrt();
         let c2 = -s2 * 2.0 + 1.0;
         Slider {
+            sin: s,
             x: (-c + 1.0) * r + (-sq + 1.0) * self.conrod,
             dx: s * r * (c * lam / sq + 1.0),
             d2x: (c + (c2 * lam + s2 * s2 * lam.powi(3)) / (q * sq)) * r,
