@@ -9,8 +9,16 @@
 pub use num_dual::{Dual64, DualNum, DualNumCopy, DualStruct};
 
 /// A real number or a forward-mode dual number with `f64` parts.
-pub trait Scalar: DualNumCopy<Primitive = f64> + DualStruct<Real = f64> {}
-impl<T: DualNumCopy<Primitive = f64> + DualStruct<Real = f64>> Scalar for T {}
+pub trait Scalar: DualNumCopy<Primitive = f64> + DualStruct<Real = f64> + 'static {}
+impl<T: DualNumCopy<Primitive = f64> + DualStruct<Real = f64> + 'static> Scalar for T {}
+
+/// Whether `S` is plain `f64` (no dual parts). A compile-time constant after
+/// monomorphisation: lets a function skip work that only the dual parts need, where the f64
+/// result is already at hand.
+#[inline]
+pub fn is_real<S: Scalar>() -> bool {
+    std::any::TypeId::of::<S>() == std::any::TypeId::of::<f64>()
+}
 
 /// Lift a constant into the scalar type.
 #[inline]

@@ -13,7 +13,7 @@
 //! values with `f64` and exact directional derivatives with dual numbers. Branches test only
 //! real parts, so a dual perturbation follows the branch of its base point.
 
-use crate::scalar::{Scalar, c};
+use crate::scalar::{Scalar, c, is_real};
 
 /// Universal gas constant R_u [J/(kmol K)].
 ///
@@ -605,13 +605,21 @@ impl GasModel {
     /// δ = T − T0: δ's real part is the round-off step (~1e-11 K), so the neglected terms
     /// are ~1e-22 relative, and its dual part carries dT exactly, so the derivatives are
     /// those of h_s(T, x) and cp(T, x) at T0 (x enters exactly: the properties are linear in x).
+    /// For `S = f64` the properties the Newton iteration ended with are returned directly
+    /// (see `solve_t_f64`; they agree with evaluating at T0 to 1e-14 relative).
     fn refined_state<S: Scalar>(&self, u: S, x: S, t_guess: f64) -> (S, S, S) {
         let (u_re, x_re) = (u.re(), x.re());
         if !u_re.is_finite() || !x_re.is_finite() {
             let nan = c(f64::NAN);
             return (nan, nan, nan);
         }
-        let t0 = self.solve_t_f64(u_re, x_re, t_guess);
+        let (t0, props) = self.solve_t_f64(u_re, x_re, t_guess);
+        // In f64 there are no dual parts to carry: the root and its properties are the result.
+        if is_real::<S>()
+            && let Some((h, cp)) = props
+        {
+            return (c(t0), c(h), c(cp));
+        }
         // At the constant T0 the properties are linear in x: polynomials in f64, x in S.
         let range = self.mix_range(t0);
         let (h, cp) = range.hs_cp_at_fixed_t(t0, x);
@@ -675,8 +683,12 @@ impl GasModel {
         t0 + h01 * GUESS_DT + h10 * m0 + h11 * m1
     }
 
-    /// Safeguarded Newton iteration of [`GasModel::temperature_from_u`], in f64 \[K\].
-    fn solve_t_f64(&self, u: f64, x: f64, t_guess: f64) -> f64 {
+    /// Safeguarded Newton iteration of [`GasModel::temperature_from_u`], in f64 \[K\]; and,
+    /// where it ends on a Newton step that stays in one range of the fits, h_s and cp at the
+    /// root [J/kg], [J/(kg K)] by a first-order step from the last iterate, where both were
+    /// evaluated: h_s + cp δ and cp + cp' δ, δ ≤ 2.2e-4 K the step, so the neglected terms
+    /// are below ½ |cp'| δ² ≈ 1e-8 J/kg (1e-14 relative).
+    fn solve_t_f64(&self, u: f64, x: f64, t_guess: f64) -> (f64, Option<(f64, f64)>) {
         /// Convergence threshold on the temperature step \[K\].
         const TOL: f64 = 1e-10;
         /// Newton converges in < 10 iterations from any guess in range; the rest is margin
@@ -705,7 +717,7 @@ impl GasModel {
             let (us, cv) = (p.h(t) - r * t, p.cp(t) - r);
             let f = us - u;
             if !f.is_finite() {
-                return f64::NAN;
+                return (f64::NAN, None);
             }
             if f <= 0.0 {
                 lo = t;
@@ -716,7 +728,7 @@ impl GasModel {
             }
             // Standing on a clamp bound with the root beyond it: the bound is the answer.
             if (t <= T_MIN_INVERSION && f > 0.0) || (t >= T_MAX_INVERSION && f < 0.0) {
-                return t;
+                return (t, None);
             }
             let newton = t - f / cv;
             // Converged (tested before the bracket logic: a converged step lands on the end of
@@ -726,10 +738,15 @@ impl GasModel {
             // 0 ≤ x ≤ 1.2 x_st, so only steps < 2.2e-4 K qualify, where the quadratic model
             // holds. Not within 1 K of T_MID, where the two fits (and cv) jump.
             let step = newton - t;
-            let k = (p.dcp_dt(t) / cv).abs().max(4e-4);
+            let dcp = p.dcp_dt(t);
+            let k = (dcp / cv).abs().max(4e-4);
             let quadratic = (t - T_MID).abs() > 1.0 && 0.5 * k * step * step < 0.1 * TOL;
             if cv > 0.0 && (step.abs() < TOL || quadratic) {
-                return newton;
+                let props = (usize::from(newton > T_MID) == range).then(|| {
+                    let cp = cv + r;
+                    (us + r * t + cp * step, cp + dcp * step)
+                });
+                return (newton, props);
             }
             let t_new = if cv > 0.0 && newton > lo && newton < hi {
                 newton
@@ -741,11 +758,11 @@ impl GasModel {
                 0.5 * (lo + hi)
             };
             if (t_new - t).abs() < TOL {
-                return t_new;
+                return (t_new, None);
             }
             t = t_new;
         }
-        t
+        (t, None)
     }
 }
 

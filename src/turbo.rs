@@ -28,7 +28,7 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
-use crate::scalar::{Dual64, Scalar, c, reg_root, smoothstep};
+use crate::scalar::{Dual64, Scalar, c, is_real, reg_root, smoothstep};
 
 // ---------------------------------------------------------------------------------------
 // Constants
@@ -884,10 +884,10 @@ impl Compressor {
 
     /// Solves h(β; ν) = target for β ∈ (0, 1) in f64 (safeguarded Newton with bisection),
     /// h the line head of [`Self::line_head`], given h(0) = `h_surge` > target > h(1) =
-    /// `h_choke`. Returns β and ∂h/∂β at β. Converged when |h − target| ≤ 1e-14 κ (1 + target),
+    /// `h_choke`. Returns β, h(β) − target and ∂h/∂β at β. Converged when |h − target| ≤ 1e-14 κ (1 + target),
     /// which is |PR − PR*| ≤ 1e-14 PR* below ν = 1 (dPR/dh = PR/(κ (1 + h))), or when the
     /// Newton step left is below 1e-8, which the caller then takes.
-    fn invert_beta(&self, nu: f64, target: f64, h_surge: f64, h_choke: f64) -> (f64, f64) {
+    fn invert_beta(&self, nu: f64, target: f64, h_surge: f64, h_choke: f64) -> (f64, f64, f64) {
         let (mut lo, mut hi) = (0.0_f64, 1.0_f64);
         let eval = |b: f64| {
             let v = self.line_head(Dual64::from(nu), On::Beta(Dual64::new(b, 1.0)));
@@ -897,10 +897,10 @@ impl Compressor {
         let mut b = if g0 - g1 > 0.0 { g0 / (g0 - g1) } else { 0.5 };
         b = b.clamp(1e-6, 1.0 - 1e-6);
         let tol = 1e-14 * K_MAP * (1.0 + target.abs());
-        let mut last = (b, -1.0);
+        let mut last = (b, f64::NAN, -1.0);
         for _ in 0..200 {
             let (g, dg) = eval(b);
-            last = (b, dg);
+            last = (b, g, dg);
             // Converged when the residual is at round-off, or when the next Newton step is
             // below 1e-8: the caller's closing Newton step (in `S`) takes it, leaving an error
             // of about (g''/2g')·1e-16, round-off again.
@@ -991,9 +991,10 @@ impl Compressor {
             (m_c + k * (pr_c - pr_map), eta_c)
         } else {
             let h_map = self.line_head_of_pr(nu, pr_map);
-            let (b0, dg) = self.invert_beta(nu.re(), h_map.re(), h_s, h_c);
+            let (b0, g0, dg) = self.invert_beta(nu.re(), h_map.re(), h_s, h_c);
             let beta = if dg.is_finite() && dg.abs() > 1e-300 {
-                let g = self.line_head(nu, On::Beta(c::<S>(b0))) - h_map;
+                // In f64 the residual at b0 is the iteration's last: no dual parts to carry.
+                let g = if is_real::<S>() { c::<S>(g0) } else { self.line_head(nu, On::Beta(c::<S>(b0))) - h_map };
                 c::<S>(b0) - g / dg
             } else {
                 c::<S>(b0)

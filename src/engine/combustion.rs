@@ -61,9 +61,14 @@ impl Engine {
             S::zero()
         };
         let gate = if m.burning { S::one() } else { S::zero() };
-        // Where the burning happens (IDI): by the prechamber's oxygen left.
+        // Where the burning happens (IDI): by the prechamber's oxygen left. Only needed while
+        // burning (every rate that uses it is gated): skipped otherwise. The sparsity probe
+        // runs with every cylinder burning (`Modes::all_on`), so its couplings are in the
+        // pattern.
         let y_air = self.gas.air_mass_fractions()[0];
-        let (share, p_o2, t_burn) = if self.idi {
+        let (share, p_o2, t_burn) = if !m.burning {
+            (S::zero(), S::zero(), S::zero())
+        } else if self.idi {
             let s = soft_clamp(self.gas.mass_fractions(zone.x)[0] / y_air, 0.0, 1.0, 0.02);
             let po = self.p_o2(zone) * s + self.p_o2(mc) * (S::one() - s);
             (s, po, zone.t * s + mc.t * (S::one() - s))
@@ -80,7 +85,7 @@ impl Engine {
                 let m_u = injected - prepared;
                 let m_pu = prepared - burned;
                 let prep = ww.preparation_rate(m_i, m_u, self.p_o2(zone), S::one());
-                let burn = ww.reaction_rate(m_pu, p_o2, t_burn, omega) * gate;
+                let burn = if m.burning { ww.reaction_rate(m_pu, p_o2, t_burn, omega) } else { S::zero() };
                 CombustionRates {
                     prep,
                     burn,

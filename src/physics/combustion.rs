@@ -220,6 +220,22 @@ impl WhitehouseWay {
     /// Zero whenever M_i, M_u or p_O2 ≤ 0.
     pub fn preparation_rate<S: Scalar>(&self, m_inj: S, m_unprep: S, p_o2: S, k_factor: S) -> S {
         let x = self.x_exp.clamp(0.0, 1.0);
+        let m = self.m_o2_exp;
+        // The usual case, every factor well above zero: the three powers as one exponential,
+        // exp((1 − x) ln M_i + x ln M_u + m ln p_O2) (three logarithms and one exponential
+        // instead of three `powf`, each a logarithm and an exponential; equal to round-off).
+        // No fuel injected, or none left unprepared (M_u reaches 0 in finite time, since
+        // x < 1): P = 0 exactly, as the product of pow_pos factors would give (one of them is
+        // 0 with zero derivative), without the powers of the others. A NaN p_O2 still goes
+        // through, so that it reaches the solver's failure report.
+        if (m_inj.re() <= 0.0 || m_unprep.re() <= 0.0) && !p_o2.re().is_nan() {
+            return S::zero();
+        }
+        let tiny = super::POW_TINY;
+        if x > 0.0 && x < 1.0 && m > 0.0 && m_inj.re() >= tiny && m_unprep.re() >= tiny && p_o2.re() >= tiny {
+            let e = m_inj.ln() * (1.0 - x) + m_unprep.ln() * x + p_o2.ln() * m;
+            return e.exp() * k_factor * self.k_prep;
+        }
         // pow_pos is 0 at and below zero and NaN-free for dual numbers there.
         let mi = if x < 1.0 { pow_pos(m_inj, 1.0 - x) } else { S::one() };
         let mu = if x > 0.0 { pow_pos(m_unprep, x) } else { S::one() };
@@ -556,6 +572,14 @@ mod tests {
         let p = ww.preparation_rate(m, 0.5 * m, p_o2, 1.0);
         let want = 2.4 * m.powf(1.0 / 3.0) * (0.5 * m).powf(2.0 / 3.0) * p_o2.powf(0.4);
         assert!((p - want).abs() < 1e-12 * want);
+        // The one-exponential form holds down to the pow_pos fade (1e-30): same formula there,
+        // and its dual part is the analytic ∂P/∂M_u = x P / M_u.
+        let tiny_mu = 2e-30;
+        let p_tiny = ww.preparation_rate(m, tiny_mu, p_o2, 1.0);
+        let want_tiny = 2.4 * m.powf(1.0 / 3.0) * tiny_mu.powf(2.0 / 3.0) * p_o2.powf(0.4);
+        assert!((p_tiny - want_tiny).abs() < 1e-12 * want_tiny, "{p_tiny} vs {want_tiny}");
+        let pd = ww.preparation_rate(Dual64::from(m), Dual64::new(0.5 * m, 1.0), Dual64::from(p_o2), Dual64::from(1.0));
+        assert!((pd.eps - 2.0 / 3.0 * p / (0.5 * m)).abs() < 1e-12 * pd.eps, "{}", pd.eps);
         // preparation time scale ~ ms
         let tscale = m / p;
         assert!((3e-4..5e-3).contains(&tscale), "prep time {tscale}");

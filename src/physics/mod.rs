@@ -24,7 +24,7 @@ use crate::scalar::Scalar;
 
 /// Below this positive value [`pow_pos`] switches to a linear fade to zero, so that
 /// `x^(n−3)` inside num-dual's `powf` can neither overflow nor multiply `inf · 0`.
-const POW_TINY: f64 = 1e-30;
+pub(crate) const POW_TINY: f64 = 1e-30;
 
 /// C¹ soft lower bound ("Huber floor"), exact outside a band of half-width `w`:
 ///
