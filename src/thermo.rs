@@ -232,6 +232,9 @@ pub struct GasModel {
     /// 1/c_v(T_j, x) ≈ dT/du at the same nodes needs c_v = air + x · slope [J/(kg K)].
     guess_cv_air: [f64; GUESS_INTERVALS + 1],
     guess_cv_slope: [f64; GUESS_INTERVALS + 1],
+    /// R(x) = r_air + x · r_slope [J/(kg K)] (the species sum done once).
+    r_air: f64,
+    r_slope: f64,
 }
 
 /// Temperature joining the two ranges of every species of [`GasModel`] \[K\]. The mixture
@@ -400,6 +403,8 @@ impl GasModel {
             guess_u_slope,
             guess_cv_air,
             guess_cv_slope,
+            r_air,
+            r_slope,
         }
     }
 
@@ -482,10 +487,10 @@ impl GasModel {
         self.r_gas(x).recip() * R_U
     }
 
-    /// Specific gas constant R(x) = R_u Σ Y_i/M_i [J/(kg K)] (physics.md §1.2); linear in x.
+    /// Specific gas constant R(x) = R_u Σ Y_i/M_i [J/(kg K)] (physics.md §1.2); linear in x,
+    /// so evaluated as Σ Y_i,air R_i + x Σ (dY_i/dx) R_i with both sums formed once.
     pub fn r_gas<S: Scalar>(&self, x: S) -> S {
-        let y = self.mass_fractions(x);
-        (0..N_SPECIES).fold(S::zero(), |acc, i| acc + y[i] * self.r_species[i])
+        x * self.r_slope + self.r_air
     }
 
     /// O2 mole fraction X_O2 = (Y_O2/M_O2) M(x) [-] (physics.md §1.2); 0 at x_st.
@@ -868,6 +873,13 @@ mod tests {
         assert!(rel(gas.r_gas(0.0), 288.19) < 2e-5);
         assert!(rel(gas.molar_mass(gas.x_stoich()), 28.669) < 2e-5);
         assert!(rel(gas.fuel_molar_mass(), 170.34) < 1e-15);
+        // R(x) in its linear form is the species sum Σ Y_i(x) R_i.
+        for k in 0..=8 {
+            let x = 1.2 * gas.x_stoich() * k as f64 / 8.0;
+            let y = gas.mass_fractions(x);
+            let sum: f64 = (0..N_SPECIES).map(|i| y[i] * gas.r_species[i]).sum();
+            assert!(rel(gas.r_gas(x), sum) < 1e-14, "x {x}");
+        }
     }
 
     #[test]
