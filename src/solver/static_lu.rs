@@ -115,6 +115,9 @@ pub struct StaticLu {
     inv_scale: Vec<f64>,
     /// Slot in `f` of each entry of the matrix's value array.
     a_slot: Vec<u32>,
+    /// The slots no matrix entry lands on (fill-in and absent diagonals): the ones a
+    /// factorisation must zero, where zeroing all of `f` cost 1.3 % of a run's instructions.
+    zero_slots: Vec<u32>,
     /// Elimination updates `f[t] −= f[l] · f[u]` as `[t, l, u]`, column after column.
     ops: Vec<[u32; 3]>,
     /// Range of each permuted column's updates in `ops`.
@@ -256,12 +259,18 @@ impl StaticLu {
         assert!(ops.iter().flatten().all(|&s| (s as usize) < n_slots), "update slots inside the factor");
         assert!(a_slot.iter().all(|&s| (s as usize) < n_slots), "matrix entries inside the factor");
         let to_u32 = |v: &[usize]| v.iter().map(|&i| i as u32).collect::<Vec<u32>>();
+        let mut covered = vec![false; n_slots];
+        for &slot in &a_slot {
+            covered[slot as usize] = true;
+        }
+        let zero_slots = (0..n_slots as u32).filter(|&slot| !covered[slot as usize]).collect();
         Self {
             n,
             perm,
             scale,
             inv_scale,
             a_slot,
+            zero_slots,
             ops,
             ops_ptr,
             f: vec![0.0; n_slots],
@@ -299,10 +308,13 @@ impl StaticLu {
         let f: &mut [f64] = &mut self.f;
         let ops: &[[u32; 3]] = &self.ops;
         let (l_row, inv_scale) = (&self.l_row[..], &self.inv_scale[..]);
-        f.fill(0.0);
-        // SAFETY (every `get_unchecked` below): all slots in `a_slot` and `ops` are below
-        // f.len() (asserted in `new`), `a_slot` has the pattern's length, which `vals` covers
-        // (checked above), and the row indices of L are below n.
+        // SAFETY (every `get_unchecked` below): all slots in `a_slot`, `zero_slots` and `ops`
+        // are below f.len() (asserted or built so in `new`), `a_slot` has the pattern's
+        // length, which `vals` covers (checked above), and the row indices of L are below n.
+        // Every slot is either zeroed or overwritten by its matrix entry.
+        for &s in &self.zero_slots {
+            unsafe { *f.get_unchecked_mut(s as usize) = 0.0 };
+        }
         for (e, &s) in self.a_slot.iter().enumerate() {
             unsafe { *f.get_unchecked_mut(s as usize) = *vals.get_unchecked(e) };
         }
