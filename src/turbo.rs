@@ -704,12 +704,21 @@ pub struct Compressor {
     /// ν_i = N_i/N_max for the speed lines.
     nu: Vec<f64>,
     lines: Vec<CompLine>,
+    /// Each line's h/ν² at β = m / [`HEAD_GRID`], m = 0..=HEAD_GRID: where the inversion
+    /// starts ([`Compressor::invert_beta`]).
+    head_grid: Vec<Vec<f64>>,
     n_max_rpm: f64,
     t_ref: f64,
     p_ref: f64,
     /// η at N = 0: mean of the lowest line's tabulated efficiencies [-].
     eta_zero_speed: f64,
 }
+
+/// Intervals of the β grid on which the compressor map inversion finds its starting
+/// interval. With 64 the linear start inside the bracketing interval is within about 1e-4
+/// of the root, so the Newton iteration usually ends after two evaluations instead of four
+/// from the secant between the line's ends.
+const HEAD_GRID: usize = 64;
 
 fn pr_from_head<S: Scalar>(h: S) -> S {
     (h + 1.0).powf(1.0 / K_MAP)
@@ -747,7 +756,35 @@ impl Compressor {
             .speed_lines
             .first()
             .map_or(0.5, |l| l.points.iter().map(|p| p.eta).sum::<f64>() / l.points.len().max(1) as f64);
-        Ok(Self { eta_zero_speed, t_ref: map.t_ref_k, p_ref: map.p_ref_bar * 1e5, map, scale, nu, lines, n_max_rpm })
+        let head_grid = lines
+            .iter()
+            .map(|l| (0..=HEAD_GRID).map(|m| l.head(On::Beta(m as f64 / HEAD_GRID as f64))).collect())
+            .collect();
+        Ok(Self {
+            eta_zero_speed,
+            t_ref: map.t_ref_k,
+            p_ref: map.p_ref_bar * 1e5,
+            map,
+            scale,
+            nu,
+            lines,
+            head_grid,
+            n_max_rpm,
+        })
+    }
+
+    /// [`Self::line_head`] at ν and β = m / [`HEAD_GRID`], from the lines' heads tabulated
+    /// there (the same values and operations, so the same result to the bit) [-]. `i` is
+    /// `locate(&self.nu, ν)`, found once per inversion.
+    fn line_head_on_grid(&self, nu: f64, i: usize, m: usize) -> f64 {
+        let nu0 = self.nu[0];
+        if nu < nu0 {
+            nu * nu * self.head_grid[0][m]
+        } else if nu > 1.0 {
+            self.head_grid[self.lines.len() - 1][m]
+        } else {
+            nu * nu * pchip_local(&self.nu, i, |k| self.head_grid[k][m], nu)
+        }
     }
 
     /// Parses, validates and prepares a compressor map from JSON text.
@@ -888,14 +925,29 @@ impl Compressor {
     /// which is |PR − PR*| ≤ 1e-14 PR* below ν = 1 (dPR/dh = PR/(κ (1 + h))), or when the
     /// Newton step left is below 1e-8, which the caller then takes.
     fn invert_beta(&self, nu: f64, target: f64, h_surge: f64, h_choke: f64) -> (f64, f64, f64) {
-        let (mut lo, mut hi) = (0.0_f64, 1.0_f64);
         let eval = |b: f64| {
             let v = self.line_head(Dual64::from(nu), On::Beta(Dual64::new(b, 1.0)));
             (v.re - target, v.eps)
         };
-        let (g0, g1) = (h_surge - target, h_choke - target);
-        let mut b = if g0 - g1 > 0.0 { g0 / (g0 - g1) } else { 0.5 };
-        b = b.clamp(1e-6, 1.0 - 1e-6);
+        // The start: bisect the β grid (f64 line heads, no dual parts) for the interval whose
+        // ends bracket the target, then interpolate linearly inside it; the interval's ends
+        // are a valid bracket for the iteration (continuity), whatever h(β) does between.
+        let (mut m_lo, mut m_hi) = (0, HEAD_GRID);
+        let (mut g_lo, mut g_hi) = (h_surge - target, h_choke - target);
+        let i = locate(&self.nu, nu);
+        while m_hi - m_lo > 1 {
+            let mid = (m_lo + m_hi) / 2;
+            let g = self.line_head_on_grid(nu, i, mid) - target;
+            if g > 0.0 {
+                (m_lo, g_lo) = (mid, g);
+            } else {
+                (m_hi, g_hi) = (mid, g);
+            }
+        }
+        let dbeta = 1.0 / HEAD_GRID as f64;
+        let (mut lo, mut hi) = (m_lo as f64 * dbeta, m_hi as f64 * dbeta);
+        let frac = if g_lo - g_hi > 0.0 { g_lo / (g_lo - g_hi) } else { 0.5 };
+        let mut b = (lo + frac * dbeta).clamp(1e-6, 1.0 - 1e-6);
         let tol = 1e-14 * K_MAP * (1.0 + target.abs());
         let mut last = (b, f64::NAN, -1.0);
         for _ in 0..200 {
@@ -1984,6 +2036,31 @@ mod tests {
     // ----------------------------------------------------------------------------------
     // compressor evaluation
     // ----------------------------------------------------------------------------------
+
+    #[test]
+    fn head_grid_reproduces_line_heads_and_the_inversion_converges_from_its_start() {
+        // The start of the inversion reads the tabulated grid: it must be the line head there,
+        // bit for bit, at every speed (below, inside and above the map's speed range).
+        let cmp = comp();
+        for nu in [0.1, cmp.nu[0], 0.33, 0.5, 0.77, 1.0, 1.1] {
+            let i = locate(&cmp.nu, nu);
+            for m in [0, 1, 17, 32, 63, HEAD_GRID] {
+                let b = m as f64 / HEAD_GRID as f64;
+                assert_eq!(cmp.line_head_on_grid(nu, i, m), cmp.line_head(nu, On::Beta(b)), "nu {nu} m {m}");
+            }
+            // Inside the line: the root found reproduces the target head to round-off after
+            // the closing Newton step, and the iteration's last residual is already small.
+            let (hs, hc) = (cmp.line_head(nu, On::Surge), cmp.line_head(nu, On::Choke));
+            for q in [0.03, 0.3, 0.5, 0.8, 0.97] {
+                let target = hs + q * (hc - hs);
+                let (b, g, dg) = cmp.invert_beta(nu, target, hs, hc);
+                let beta = b - g / dg;
+                let h = cmp.line_head(nu, On::Beta(beta));
+                assert!((h - target).abs() < 1e-13 * (1.0 + target.abs()), "nu {nu} q {q}: {h} vs {target}");
+                assert!(g.abs() < 1e-6 * (hs - hc).abs(), "nu {nu} q {q}: last residual {g}");
+            }
+        }
+    }
 
     #[test]
     fn line_ends_and_shared_lookups_are_exact() {
