@@ -921,9 +921,11 @@ impl Compressor {
 
     /// Solves h(β; ν) = target for β ∈ (0, 1) in f64 (safeguarded Newton with bisection),
     /// h the line head of [`Self::line_head`], given h(0) = `h_surge` > target > h(1) =
-    /// `h_choke`. Returns β, h(β) − target and ∂h/∂β at β. Converged when |h − target| ≤ 1e-14 κ (1 + target),
-    /// which is |PR − PR*| ≤ 1e-14 PR* below ν = 1 (dPR/dh = PR/(κ (1 + h))), or when the
-    /// Newton step left is below 1e-8, which the caller then takes.
+    /// `h_choke`, started inside the interval of the β grid ([`HEAD_GRID`]) that brackets
+    /// the target. Returns β, h(β) − target and ∂h/∂β at β. Converged when
+    /// |h − target| ≤ 1e-14 κ (1 + target), which is |PR − PR*| ≤ 1e-14 PR* below ν = 1
+    /// (dPR/dh = PR/(κ (1 + h))), or when the Newton step left is below 1e-8, which the
+    /// caller then takes.
     fn invert_beta(&self, nu: f64, target: f64, h_surge: f64, h_choke: f64) -> (f64, f64, f64) {
         let eval = |b: f64| {
             let v = self.line_head(Dual64::from(nu), On::Beta(Dual64::new(b, 1.0)));
