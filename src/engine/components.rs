@@ -269,7 +269,7 @@ impl Engine {
     ) -> S {
         match &self.friction {
             Friction::RezekaHenein(rh) => {
-                rh.cylinder_torque_with_sin(phi, sin_phi, omega, p_cyl, dxdth, env.mu_friction)
+                rh.cylinder_terms_with_sin(phi, sin_phi, omega, p_cyl, dxdth, env.mu_friction).total()
             }
             Friction::MeanFmep { .. } => S::zero(),
         }

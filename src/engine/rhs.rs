@@ -247,7 +247,7 @@ impl Engine {
             let m = &modes.cyl[k];
             let phi = theta - self.phase[k];
             let slider = self.geom.slider(phi);
-            let v_mc = slider.x * self.geom.piston_area() + self.geom.v_clearance - self.v_pc;
+            let v_mc = self.geom.volume_at_displacement(slider.x) - self.v_pc;
             let (dxdth, d2x) = (slider.dx, slider.d2x);
             let dvdt = dxdth * omega * self.geom.piston_area();
             let mc = self.gas_state(&y[o + cyl::MC..], v_mc);

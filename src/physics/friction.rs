@@ -528,19 +528,6 @@ impl RezekaHenein {
         self.cylinder_terms(theta_cyl, omega, p_cyl, dxdtheta, mu_oil).total()
     }
 
-    /// [`Self::cylinder_torque`] given `sin_theta` = sin θ_cyl as well.
-    pub fn cylinder_torque_with_sin<S: Scalar>(
-        &self,
-        theta_cyl: S,
-        sin_theta: S,
-        omega: S,
-        p_cyl: S,
-        dxdtheta: S,
-        mu_oil: f64,
-    ) -> S {
-        self.cylinder_terms_with_sin(theta_cyl, sin_theta, omega, p_cyl, dxdtheta, mu_oil).total()
-    }
-
     /// Term 5, auxiliaries: `T5 = a5 (1 + k5 |ω|) · sgn_s(ω)` [N m], ω [rad/s].
     pub fn auxiliaries_torque<S: Scalar>(&self, omega: S) -> S {
         let abs_w = smooth_abs(omega, self.omega_sign_eps);

@@ -89,7 +89,12 @@ impl CrankGeometry {
     }
     /// Cylinder volume V(θ) = V_c + A_p x(θ) [m³].
     pub fn volume<S: Scalar>(&self, theta: S) -> S {
-        self.displacement(theta) * self.piston_area() + self.v_clearance
+        self.volume_at_displacement(self.displacement(theta))
+    }
+    /// Cylinder volume V = V_c + A_p x [m³] at piston displacement x [m] (e.g. a
+    /// [`Slider`]'s).
+    pub fn volume_at_displacement<S: Scalar>(&self, x: S) -> S {
+        x * self.piston_area() + self.v_clearance
     }
     /// dV/dθ = A_p dx/dθ [m³/rad].
     pub fn dv_dtheta<S: Scalar>(&self, theta: S) -> S {
