@@ -67,13 +67,21 @@ fn load_10_50_droop_boost_delay_and_peak_pressure() {
 }
 
 /// 1000→1350 rpm at 3 % load (paper §5, Figure 7; predicted): the maximum pressure returns
-/// to ≈50 bar at the end (±10 %).
+/// to ≈50 bar at the end (±10 %). The rack, driven onto its full-load stop at speed, stays
+/// at the stop: at most 0.1 % of the travel beyond it in the 1 °CA samples (it overshot to
+/// 103.3 % before the stops were modelled).
 #[test]
 fn speed_increase_final_peak_pressure() {
-    let r = run(&scenario("speed_1000_1350_3pct.json"));
+    let m = config::default_model();
+    let mut sim = Simulation::new(&m, &scenario("speed_1000_1350_3pct.json"), None).expect("builds");
+    sim.traces = true;
+    let r = sim.run();
+    assert!(r.error.is_none(), "run failed: {:?}", r.error);
     let pm = r.cycles.last().map(|c| c.pmax_bar.iter().copied().fold(0.0, f64::max)).unwrap();
-    println!("1000→1350 rpm: final max pressure {pm:.2} bar");
+    let rack_max = r.traces.iter().map(|t| t.rack_pct).fold(f64::NEG_INFINITY, f64::max);
+    println!("1000→1350 rpm: final max pressure {pm:.2} bar, largest rack {rack_max:.3} %");
     assert!((pm - 50.0).abs() <= 5.0, "final max pressure {pm:.2} bar, paper 50 ± 5");
+    assert!((99.9..=100.1).contains(&rack_max), "the rack reaches its stop and stays there: {rack_max:.3} %");
 }
 
 /// Oil (the validation issue; predicted through the friction model, no per-case tuning): the

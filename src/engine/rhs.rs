@@ -394,9 +394,8 @@ impl Engine {
         if !modes.hold_rack {
             let setting = modes.speed_setting0_rpm + if modes.transient { self.lever.at(t_tr) } else { 0.0 };
             let y_ss = self.governor.steady_rack(rpm, setting);
-            let wn = self.governor.omega_n;
             dy[l.gov + gov::RACK] = rack_rate;
-            dy[l.gov + gov::RATE] = (y_ss - rack) * (wn * wn) - rack_rate * (2.0 * self.governor.zeta * wn);
+            dy[l.gov + gov::RATE] = self.governor.rack_accel(rack, rack_rate, y_ss);
         }
         let load = y[l.brake];
         if modes.transient {

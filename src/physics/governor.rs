@@ -404,6 +404,51 @@ impl PumpMap {
     }
 }
 
+/// Natural frequency ω_c of the rack's end stops [rad/s] (see [`rack_stop_accel`]).
+/// Why 1000: about 30× the governor's own frequency (20–60 rad/s, physics.md §10.1), so a
+/// rack arriving at 2 travel/s penetrates at most 2/(e ω_c) ≈ 0.07 % of its travel, while the
+/// contact's time scale (1 ms, 6 °CA at 1000 rpm) stays well inside the stability range of the
+/// explicit methods at their usual steps (ω_c h = 0.17 for RK4 at 1 °CA and 1000 rpm).
+pub const RACK_STOP_OMEGA: f64 = 1000.0;
+
+/// Penetration over which the stop's damping builds up to its full value [fraction of the
+/// rack travel]: the contact force is then continuous at first contact (a damper acting at
+/// once would make the acceleration jump by 2 ω_c ẏ there).
+pub const RACK_STOP_DAMPING_RAMP: f64 = 1e-4;
+
+/// Acceleration of the fuel-pump rack from its mechanical end stops [1/s² in rack fraction,
+/// i.e. (m/s²)/travel].
+///
+/// The governor law `ÿ = ω_n² (y_ss − y) − 2 ζ ω_n ẏ` moves the rack's set point only within
+/// the stops, but a rack arriving with speed overshoots it (ζ < 1) and would pass the
+/// full-load stop. The stops are an elastic gap, as Modelica's
+/// `Mechanics.Translational.Components.ElastoGap` (Modelica Standard Library 4.0): with the
+/// penetration δ = y − y_max (or y_min − y),
+///
+/// ```text
+/// a_stop = −sign · max(0, ω_c² δ + 2 ω_c r(δ) ẏ_in),   r(δ) = min(1, δ/δ_r),   δ > 0
+/// ```
+///
+/// where ẏ_in is the rack speed into the stop, ω_c = [`RACK_STOP_OMEGA`] (critically damped)
+/// and δ_r = [`RACK_STOP_DAMPING_RAMP`]; 0 away from the stops. The stop only pushes (the
+/// `max(0, ·)`: a rack leaving it is not held), and the force is continuous in y and ẏ.
+/// `y`, `lo`, `hi` are rack fractions [-], `y_dot` [1/s].
+pub fn rack_stop_accel<S: Scalar>(y: S, y_dot: S, lo: f64, hi: f64) -> S {
+    let wc = RACK_STOP_OMEGA;
+    let push = |delta: S, v_in: S| {
+        let r = if delta.re() < RACK_STOP_DAMPING_RAMP { delta / RACK_STOP_DAMPING_RAMP } else { S::one() };
+        let f = delta * (wc * wc) + r * v_in * (2.0 * wc);
+        if f.re() > 0.0 { f } else { S::zero() }
+    };
+    if y.re() > hi {
+        -push(y - hi, y_dot)
+    } else if y.re() < lo {
+        push(-y + lo, -y_dot)
+    } else {
+        S::zero()
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -525,5 +570,51 @@ mod tests {
         let issues = PumpMap::validate(&[0.0], &[f64::NAN, 1.0], &[vec![0.0, 0.0]]);
         assert!(issues.contains(&PumpMapIssue::TooFewPoints { axis: MapAxis::Rack, len: 1 }));
         assert!(issues.contains(&PumpMapIssue::NonFiniteAxis { axis: MapAxis::Speed, index: 0 }));
+    }
+
+    #[test]
+    fn rack_stops_push_only_and_hold_an_arriving_rack_within_a_small_penetration() {
+        // Inside the travel and exactly at a stop: no force.
+        for y in [0.0, 0.3, 1.0] {
+            assert_eq!(rack_stop_accel(y, 5.0_f64, 0.0, 1.0), 0.0);
+        }
+        // Beyond the full-load stop: pushes back, and never pulls a rack that leaves it.
+        assert!(rack_stop_accel(1.001_f64, 0.0, 0.0, 1.0) < 0.0);
+        assert_eq!(rack_stop_accel(1.0001_f64, -50.0, 0.0, 1.0), 0.0);
+        // Below the idle stop: the mirror image.
+        assert!((rack_stop_accel(-0.001_f64, 0.0, 0.0, 1.0) + rack_stop_accel(1.001_f64, 0.0, 0.0, 1.0)).abs() < 1e-9);
+        // Continuous at first contact (the damping ramps in): 1e-9 inside, moving at 2/s.
+        assert!(rack_stop_accel(1.0_f64 + 1e-9, 2.0, 0.0, 1.0).abs() < 1e-1);
+        // The derivative (dual part) of the spring term is −ω_c².
+        let d = rack_stop_accel(Dual64::new(1.01, 1.0), Dual64::from(0.0), 0.0, 1.0);
+        assert!((d.eps + RACK_STOP_OMEGA * RACK_STOP_OMEGA).abs() < 1e-6);
+        // A rack driven at 2 travel/s onto the stop by the governor (y_ss at the stop,
+        // ω_n = 30 rad/s, ζ = 0.7), integrated with small explicit steps: without the stop it
+        // overshoots; with it, the penetration stays below v/(e ω_c) and the rack comes to rest.
+        let (wn, zeta) = (30.0, 0.7);
+        let run = |with_stop: bool| {
+            let (mut y, mut v, mut max_y) = (0.9_f64, 2.0_f64, 0.0_f64);
+            let dt = 1e-6;
+            for _ in 0..500_000 {
+                let mut a = (1.0 - y) * wn * wn - v * 2.0 * zeta * wn;
+                if with_stop {
+                    a += rack_stop_accel(y, v, 0.0, 1.0);
+                }
+                v += a * dt;
+                y += v * dt;
+                max_y = max_y.max(y);
+            }
+            (y, max_y)
+        };
+        let (_, free_max) = run(false);
+        let (y_end, stop_max) = run(true);
+        println!(
+            "rack overshoot: free {:.4e}, with the stop {:.4e} (travel fractions)",
+            free_max - 1.0,
+            stop_max - 1.0
+        );
+        assert!(free_max - 1.0 > 5e-3, "the free rack should overshoot: {free_max}");
+        assert!(stop_max - 1.0 < 2.0 / (std::f64::consts::E * RACK_STOP_OMEGA), "penetration {}", stop_max - 1.0);
+        assert!((y_end - 1.0).abs() < 1e-6, "rack at rest at the stop: {y_end}");
     }
 }
