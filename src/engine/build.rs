@@ -74,20 +74,8 @@ pub struct AftercoolerParams {
     pub t_water: f64,
 }
 
-/// Mechanical governor constants.
-#[derive(Clone, Debug)]
-pub struct GovernorParams {
-    /// Natural frequency [rad/s].
-    pub omega_n: f64,
-    /// Damping ratio.
-    pub zeta: f64,
-    /// Rack fraction per rpm of (setting − speed) [1/rpm].
-    pub gain: f64,
-    /// Rack limits [fraction].
-    pub rack_min: f64,
-    /// See `rack_min`.
-    pub rack_max: f64,
-}
+/// Mechanical governor constants (the law is in `physics::governor`).
+pub use crate::physics::governor::GovernorParams;
 
 /// Brake constants.
 #[derive(Clone, Debug)]

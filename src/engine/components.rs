@@ -340,22 +340,3 @@ impl Engine {
         }
     }
 }
-
-impl super::build::GovernorParams {
-    /// Steady rack of the all-speed governor [fraction]: gain·(setting − N), held within the
-    /// idle and full-load stops by a C¹ soft clamp (physics.md §10.1).
-    pub fn steady_rack<S: Scalar>(&self, rpm: S, setting_rpm: f64) -> S {
-        let y = (-rpm + setting_rpm) * self.gain;
-        soft_clamp(y, self.rack_min, self.rack_max, 0.01)
-    }
-
-    /// Rack acceleration [1/s², rack fraction]: the identified second-order governor
-    /// `ÿ = ω_n² (y_ss − y) − 2 ζ ω_n ẏ` (physics.md §10.1) plus the push of the idle and
-    /// full-load stops (`physics::governor::rack_stop_accel`), which the set point y_ss respects
-    /// but an overshooting rack would otherwise pass (the speed test reached 103.3 %).
-    pub fn rack_accel<S: Scalar>(&self, rack: S, rack_rate: S, y_ss: S) -> S {
-        let wn = self.omega_n;
-        (y_ss - rack) * (wn * wn) - rack_rate * (2.0 * self.zeta * wn)
-            + crate::physics::governor::rack_stop_accel(rack, rack_rate, self.rack_min, self.rack_max)
-    }
-}
