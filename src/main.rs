@@ -446,7 +446,7 @@ fn run(cli: Cli) -> Result<ExitCode, String> {
                 mt["max_pmax_bar"].as_f64().unwrap_or(f64::NAN)
             );
             println!(
-                "  solver {} rtol {:.0e}: {} steps ({} rejected), {} rhs, {} Jacobians, {} LU, {} events, {:.2} s wall",
+                "  solver {} rtol {:.0e}: {} steps ({} rejected), {} rhs, {} Jacobians, {} LU, {} events, {:.2} s wall{}",
                 st.method,
                 st.rtol,
                 st.steps,
@@ -455,7 +455,8 @@ fn run(cli: Cli) -> Result<ExitCode, String> {
                 st.jacobian_evals,
                 st.lu_factorizations,
                 st.events,
-                st.wall_time_s
+                st.wall_time_s,
+                r.transient_wall_time_s.map(|w| format!(" (transient {w:.2} s)")).unwrap_or_default()
             );
             println!(
                 "  conservation: mass {:.1e}, energy {:.1e} (per cycle, of fuel energy)",

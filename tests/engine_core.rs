@@ -199,6 +199,11 @@ fn twenty_second_transient_conserves_mass_and_energy_and_is_reproducible() {
     // 6 crank-angle events and one ignition per cylinder per cycle.
     let per_cycle = a.transient_events as f64 / a.cycles.len() as f64;
     assert!((per_cycle - 42.0).abs() < 0.5, "{per_cycle} events per cycle");
+    // The transient's own wall time is reported beside the whole run's (steady search
+    // included), and is part of it.
+    let tw = a.transient_wall_time_s.expect("a transient ran");
+    assert!(tw > 0.0 && tw <= a.stats.wall_time_s, "transient {tw} s, whole run {} s", a.stats.wall_time_s);
+    assert_eq!(output::summary_json(&sim, &a)["solver"]["transient_wall_time_s"].as_f64(), Some(tw));
     let b = sim.run();
     assert_eq!(output::cycles_csv(&sim, &a), output::cycles_csv(&sim, &b), "two identical runs differ");
 }

@@ -103,6 +103,7 @@ pub fn summary_json(sim: &Simulation, r: &RunResult) -> serde_json::Value {
     let max_pmax = cy.iter().flat_map(|c| c.pmax_bar.iter().copied()).fold(0.0, f64::max);
     let mut stats = serde_json::to_value(&r.stats).unwrap_or(json!({}));
     stats["steps_per_cycle"] = json!(r.stats.steps as f64 / (cy.len() + r.steady_cycles.len()).max(1) as f64);
+    stats["transient_wall_time_s"] = json!(r.transient_wall_time_s);
     json!({
         "model": sim.engine.name,
         "solver": stats,

@@ -108,6 +108,9 @@ pub struct RunResult {
     pub error: Option<SimError>,
     /// The transient's start state (to start other runs from the same point).
     pub start: Option<StartState>,
+    /// Wall time of the transient alone, from the end of the steady search (or the given
+    /// start state) to the end of the run [s]; `stats.wall_time_s` includes the search.
+    pub transient_wall_time_s: Option<f64>,
 }
 
 #[derive(PartialEq)]
@@ -145,6 +148,8 @@ struct Runner<'s> {
     start_state: Option<StartState>,
     steady_seen: usize,
     located_events: usize,
+    /// When the transient started (wall clock).
+    transient_clock: Option<std::time::Instant>,
 }
 
 impl Runner<'_> {
@@ -262,6 +267,7 @@ impl Runner<'_> {
         y[l.brake] = self.sim.load0;
         self.t_end = self.last_t + self.sim.duration;
         self.phase = Phase::Transient;
+        self.transient_clock = Some(std::time::Instant::now());
         self.transient_start = Some((self.last_t, y.to_vec()));
         self.start_state =
             Some(StartState { t: self.last_t, y: y.to_vec(), modes: m.clone(), steady: self.steady_report.clone() });
@@ -523,6 +529,7 @@ pub fn run(sim: &Simulation, transient: bool) -> RunResult {
         start_state: None,
         steady_seen: 0,
         located_events: 0,
+        transient_clock: None,
     };
     // Start from a given state (a study's common start): straight into the transient.
     let (t0, y0) = match &sim.start {
@@ -531,6 +538,7 @@ pub fn run(sim: &Simulation, transient: bool) -> RunResult {
             m.fault_nan = sim.fault_nan.map(|(tf, i)| (st.t + tf, i));
             *modes.borrow_mut() = m;
             runner.phase = Phase::Transient;
+            runner.transient_clock = Some(std::time::Instant::now());
             runner.t_end = st.t + sim.duration;
             runner.transient_start = Some((st.t, st.y.clone()));
             runner.steady_report = st.steady.clone();
@@ -544,6 +552,7 @@ pub fn run(sim: &Simulation, transient: bool) -> RunResult {
     };
     modes.borrow_mut().stops = sim.solver.valve_events.stops(e, sim.solver.method);
     let (mut stats, res) = integrate(e, &sim.env, &modes, t0, &y0, &sim.solver, &mut runner);
+    let transient_wall_time_s = runner.transient_clock.map(|c| c.elapsed().as_secs_f64());
     stats.events += runner.located_events;
     if let Some(pb) = &runner.progress {
         pb.finish_and_clear();
@@ -577,5 +586,6 @@ pub fn run(sim: &Simulation, transient: bool) -> RunResult {
         event_log: runner.event_log,
         error: res.err(),
         start: runner.start_state,
+        transient_wall_time_s,
     }
 }
