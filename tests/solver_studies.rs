@@ -6,7 +6,7 @@ mod common;
 
 use dieselsim::config;
 use dieselsim::sim::reference::reference;
-use dieselsim::sim::study::{StudyCase, compare, monotone, rows, run_cases};
+use dieselsim::sim::study::{StudyCase, compare, monotone, monotone_by_channel, rows, run_cases};
 use dieselsim::sim::{Simulation, output};
 use dieselsim::solver::Method;
 use dieselsim::solver::sparsity::{probe_columns, probe_jac_v};
@@ -70,6 +70,12 @@ fn bdf_error_falls_monotonically_with_rtol_and_rk4_with_the_step() {
         assert_eq!(r.transient_events, reference.transient_events, "{}", r.label);
     }
     assert!(monotone(&table, Method::Bdf, 1e-6), "BDF error not monotone in rtol");
+    // Not only speed: per-cylinder peak pressure, imep and the per-°CA pressure fall too.
+    let by_channel = monotone_by_channel(&table, Method::Bdf);
+    println!("BDF monotone by channel: {by_channel:?}");
+    for ch in ["speed_rpm", "pmax_bar", "imep_bar", "p_cyl_bar"] {
+        assert!(by_channel[ch], "BDF {ch} error not monotone in rtol: {by_channel:?}");
+    }
     // Event angles (crank events and ignitions, per cylinder and kind) are located within the
     // solution's error: their error against the reference shrinks with the tolerance.
     let ev = |label: &str| table.iter().find(|r| r.label == label).map(|r| r.errors.event_deg).unwrap();

@@ -345,9 +345,44 @@ pub fn from_reference_start(base: &Simulation, reference: &RunResult) -> Simulat
 /// runs of `method` that finished (a failed run has no error to compare: its errors cover only
 /// the cycles it finished, so it is reported as a failure, not as a point of the curve).
 pub fn monotone(rows: &[StudyRow], method: Method, floor: f64) -> bool {
+    monotone_in(rows, method, floor, |e| e.speed_rpm)
+}
+
+/// As [`monotone`], for the channel that `channel` reads from the errors.
+fn monotone_in(rows: &[StudyRow], method: Method, floor: f64, channel: fn(&ChannelErrors) -> f64) -> bool {
     let errs: Vec<f64> =
-        rows.iter().filter(|r| r.case.method == method && r.error.is_none()).map(|r| r.errors.speed_rpm).collect();
+        rows.iter().filter(|r| r.case.method == method && r.error.is_none()).map(|r| channel(&r.errors)).collect();
     errs.windows(2).all(|w| w[1] <= w[0] || w[1] <= floor)
+}
+
+/// The error channels of [`ChannelErrors`] that [`monotone_by_channel`] checks, by name.
+pub const CHANNELS: [(&str, fn(&ChannelErrors) -> f64); 8] = [
+    ("speed_rpm", |e| e.speed_rpm),
+    ("boost_bar", |e| e.boost_bar),
+    ("tc_speed_rpm", |e| e.tc_speed_rpm),
+    ("pmax_bar", |e| e.pmax_bar),
+    ("imep_bar", |e| e.imep_bar),
+    ("final_droop_rpm", |e| e.final_droop_rpm),
+    ("p_cyl_bar", |e| e.p_cyl_bar),
+    ("event_deg", |e| e.event_deg),
+];
+
+/// Channel by channel, whether the error of `method`'s finished runs falls as the tolerance
+/// (or step) tightens ([`monotone`]). A channel's floor, below which a rise counts as the
+/// reference's own error, is the smallest error any finished BDF run reached in it (BDF
+/// reaches the tightest tolerance; for speed this equals the floor the study uses).
+pub fn monotone_by_channel(rows: &[StudyRow], method: Method) -> std::collections::BTreeMap<&'static str, bool> {
+    CHANNELS
+        .iter()
+        .map(|&(name, channel)| {
+            let floor = rows
+                .iter()
+                .filter(|r| r.case.method == Method::Bdf && r.error.is_none())
+                .map(|r| channel(&r.errors))
+                .fold(f64::INFINITY, f64::min);
+            (name, monotone_in(rows, method, if floor.is_finite() { floor } else { 0.0 }, channel))
+        })
+        .collect()
 }
 
 /// The matched-accuracy bar: per-cycle speed within 0.1 rpm and per-cylinder max
@@ -428,12 +463,13 @@ pub fn tolerance_study(
     let floor = if best.is_finite() { best / 10.0 } else { 0.0 };
     let mut props = serde_json::Map::new();
     for &m in methods {
-        if m != Method::Rk4Fixed {
-            props.insert(
-                m.name().into(),
-                serde_json::json!({ "slope_log_err_vs_log_rtol": proportionality(&table, m, 10.0 * floor), "monotone": monotone(&table, m, 10.0 * floor) }),
-            );
-        }
+        let by_channel = monotone_by_channel(&table, m);
+        let entry = if m == Method::Rk4Fixed {
+            serde_json::json!({ "monotone": monotone(&table, m, 10.0 * floor), "monotone_by_channel": by_channel })
+        } else {
+            serde_json::json!({ "slope_log_err_vs_log_rtol": proportionality(&table, m, 10.0 * floor), "monotone": monotone(&table, m, 10.0 * floor), "monotone_by_channel": by_channel })
+        };
+        props.insert(m.name().into(), entry);
     }
     let (matched_text, matched_json) = matched_summary(&table);
     std::fs::create_dir_all(out).map_err(|e| io(out, e))?;
@@ -713,6 +749,27 @@ mod tests {
         t.push(row(m, 1e-6, 2e-2, false));
         assert!(!monotone(&t, m, 1e-6));
         assert!(monotone(&t, m, 3e-2));
+    }
+
+    #[test]
+    fn monotonicity_by_channel_checks_each_channel_against_its_own_bdf_floor() {
+        // BDF's pmax error falls; its boost error rises between 1e-5 and 1e-6 above the
+        // floor (the smallest BDF boost error, 1e-5): only boost is flagged.
+        let mut t = vec![
+            row(Method::Bdf, 1e-4, 1e-1, false),
+            row(Method::Bdf, 1e-5, 1e-2, false),
+            row(Method::Bdf, 1e-6, 1e-3, false),
+        ];
+        for (r, (pmax, boost)) in t.iter_mut().zip([(1.0, 1e-3), (0.1, 1e-5), (0.01, 1e-4)]) {
+            r.errors.pmax_bar = pmax;
+            r.errors.boost_bar = boost;
+        }
+        let m = monotone_by_channel(&t, Method::Bdf);
+        assert_eq!(m.len(), CHANNELS.len());
+        assert!(m["speed_rpm"] && m["pmax_bar"]);
+        assert!(!m["boost_bar"]);
+        // A channel that is zero everywhere (here imep) counts as monotone.
+        assert!(m["imep_bar"]);
     }
 
     #[test]
