@@ -349,14 +349,17 @@ pub fn monotone(rows: &[StudyRow], method: Method, floor: f64) -> bool {
 }
 
 /// As [`monotone`], for the channel that `channel` reads from the errors.
-fn monotone_in(rows: &[StudyRow], method: Method, floor: f64, channel: fn(&ChannelErrors) -> f64) -> bool {
+fn monotone_in(rows: &[StudyRow], method: Method, floor: f64, channel: ChannelReader) -> bool {
     let errs: Vec<f64> =
         rows.iter().filter(|r| r.case.method == method && r.error.is_none()).map(|r| channel(&r.errors)).collect();
     errs.windows(2).all(|w| w[1] <= w[0] || w[1] <= floor)
 }
 
+/// Reads one channel's error from [`ChannelErrors`].
+pub type ChannelReader = fn(&ChannelErrors) -> f64;
+
 /// The error channels of [`ChannelErrors`] that [`monotone_by_channel`] checks, by name.
-pub const CHANNELS: [(&str, fn(&ChannelErrors) -> f64); 8] = [
+pub const CHANNELS: [(&str, ChannelReader); 8] = [
     ("speed_rpm", |e| e.speed_rpm),
     ("boost_bar", |e| e.boost_bar),
     ("tc_speed_rpm", |e| e.tc_speed_rpm),
