@@ -777,14 +777,7 @@ impl Compressor {
     /// there (the same values and operations, so the same result to the bit) [-]. `i` is
     /// `locate(&self.nu, ν)`, found once per inversion.
     fn line_head_on_grid(&self, nu: f64, i: usize, m: usize) -> f64 {
-        let nu0 = self.nu[0];
-        if nu < nu0 {
-            nu * nu * self.head_grid[0][m]
-        } else if nu > 1.0 {
-            self.head_grid[self.lines.len() - 1][m]
-        } else {
-            nu * nu * pchip_local(&self.nu, i, |k| self.head_grid[k][m], nu)
-        }
+        self.head_across_lines(nu, || i, |k| self.head_grid[k][m])
     }
 
     /// Parses, validates and prepares a compressor map from JSON text.
@@ -851,10 +844,19 @@ impl Compressor {
         std::array::from_fn(|q| pchip_local(&self.nu, i, |k| vals[k - first][q], nu))
     }
 
-    /// h/ν² interpolated across speed lines (PCHIP in ν), ν in the map range.
-    fn head_interp<S: Scalar>(&self, nu: S, on: On<S>) -> S {
-        let i = locate(&self.nu, nu.re());
-        pchip_local(&self.nu, i, |k| self.lines[k].head(on), nu)
+    /// The line head at ν ≥ 0 from each line's value `head_of(k)` of h/ν² [-]: ν² times the
+    /// lowest line's below ν₀, the top line's (unscaled) above ν = 1, ν² times their PCHIP in
+    /// ν between, with `i()` = `locate(&self.nu, ν)` (called only there).
+    /// [`Self::line_head`] and [`Self::line_head_on_grid`] differ only in where the lines'
+    /// values come from, so both go through here and agree to the bit.
+    fn head_across_lines<S: Scalar>(&self, nu: S, i: impl FnOnce() -> usize, head_of: impl Fn(usize) -> S) -> S {
+        if nu.re() < self.nu[0] {
+            nu * nu * head_of(0)
+        } else if nu.re() > 1.0 {
+            head_of(self.lines.len() - 1)
+        } else {
+            nu * nu * pchip_local(&self.nu, i(), head_of, nu)
+        }
     }
 
     /// The head variable the speed line ν ≥ 0 is inverted in, at `on` [-]: the isentropic
@@ -864,14 +866,7 @@ impl Compressor {
     /// fixed increasing function of it, so β solves PR(β) = PR* exactly where it solves
     /// h(β) = h*, and the inversion's iterations need no `powf`.
     fn line_head<S: Scalar>(&self, nu: S, on: On<S>) -> S {
-        let nu0 = self.nu[0];
-        if nu.re() < nu0 {
-            nu * nu * self.lines[0].head(on)
-        } else if nu.re() > 1.0 {
-            self.lines[self.lines.len() - 1].head(on)
-        } else {
-            nu * nu * self.head_interp(nu, on)
-        }
+        self.head_across_lines(nu, || locate(&self.nu, nu.re()), |k| self.lines[k].head(on))
     }
 
     /// PR from the line head `h` of [`Self::line_head`] at ν: `(h + 1)^(1/κ)`, above ν = 1
