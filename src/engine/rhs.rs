@@ -7,7 +7,8 @@ use super::build::Engine;
 use super::events::Modes;
 use super::layout::{acc, crank, cyl, gov, vol};
 use crate::physics::orifice::{Donor, orifice_flow};
-use crate::scalar::{Scalar, c, smooth_max};
+use crate::scalar::{Scalar, c};
+use crate::turbo::shaft_acceleration;
 use std::f64::consts::PI;
 
 /// Thermodynamic state of one gas volume, derived from its `[m, mb, U]` states.
@@ -381,8 +382,8 @@ impl Engine {
         }
 
         // ---- turbocharger shaft
-        let w_tc = smooth_max(omega_tc, c(self.tc.min_omega), 1.0);
-        dy[l.turbo] = (p_turb * self.tc.mech_eff - p_comp) / (w_tc * (self.tc.inertia / modes.tc_inertia_divisor));
+        let inertia_tc = self.tc.inertia / modes.tc_inertia_divisor;
+        dy[l.turbo] = shaft_acceleration(p_turb, p_comp, omega_tc, inertia_tc, self.tc.mech_eff, self.tc.min_omega);
         if let (Some((_, _, tau)), Some(i)) = (self.mech.transient_compressor, l.turbo_accel) {
             dy[i] = (dy[l.turbo] - y[i]) / tau;
         }

@@ -27,7 +27,7 @@
 
 use std::f64::consts::PI;
 
-use crate::scalar::{Scalar, c};
+use crate::scalar::{Scalar, c, smooth_max};
 
 mod compressor;
 mod extrapolation;
@@ -94,11 +94,19 @@ fn floor_re<S: Scalar>(x: S, lo: f64) -> S {
     if x.re() >= lo { x } else { c(lo) }
 }
 
+/// Width of the smooth floor on the turbocharger speed in [`shaft_acceleration`] [rad/s]
+/// (0.01 % of the 15000–45000 rpm range the MWM's turbocharger runs in; the floor only acts
+/// near standstill).
+pub const SHAFT_SPEED_FLOOR_WIDTH_RAD_S: f64 = 1.0;
+
 /// Turbocharger shaft acceleration [rad/s²] (physics.md §9.4, OpenWAM
 /// `TEjeTurbogrupo.cpp`): `dω/dt = (η_m P_t − P_c)/(I max(ω, ω_min))`, with the total
 /// turbine power P_t \[W\] (sum of the entries), compressor power P_c \[W\], shaft speed ω
 /// [rad/s], inertia I [kg m²] (e.g. [`TC_INERTIA_KG_M2`]), mechanical efficiency η_m [-]
-/// and a speed floor ω_min [rad/s] > 0 that keeps the torque finite at standstill.
+/// and a speed floor ω_min [rad/s] > 0 that keeps the torque finite at standstill. The
+/// floor is the smooth maximum `(ω + ω_min + √((ω − ω_min)² + ε²))/2`, ε =
+/// [`SHAFT_SPEED_FLOOR_WIDTH_RAD_S`], so the rate stays C¹ (and its Jacobian continuous)
+/// through it; far above the floor it differs from ω by ε²/(4(ω − ω_min)).
 pub fn shaft_acceleration<S: Scalar>(
     power_turbine: S,
     power_compressor: S,
@@ -107,5 +115,6 @@ pub fn shaft_acceleration<S: Scalar>(
     eta_mech: f64,
     omega_min: f64,
 ) -> S {
-    (power_turbine * eta_mech - power_compressor) / (floor_re(omega, omega_min.max(1e-9)) * inertia)
+    let omega = smooth_max(omega, c(omega_min), SHAFT_SPEED_FLOOR_WIDTH_RAD_S);
+    (power_turbine * eta_mech - power_compressor) / (omega * inertia)
 }

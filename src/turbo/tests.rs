@@ -537,9 +537,23 @@ fn compressor_thermodynamics_helpers() {
     assert!((n - 44_000.0 / (310.0f64 / 298.0).sqrt()).abs() < 1e-9);
     let m = c.actual_mass_flow(0.35, 0.97e5, 310.0);
     assert!((m - 0.35 * 0.97 / (310.0f64 / 298.0).sqrt()).abs() < 1e-12);
-    let a = shaft_acceleration(30e3_f64, 25e3, rpm(44_000.0), TC_INERTIA_KG_M2, 0.97, 100.0);
-    assert!((a - (0.97 * 30e3 - 25e3) / (TC_INERTIA_KG_M2 * rpm(44_000.0))).abs() < 1e-6);
-    assert!(shaft_acceleration(0.0_f64, 10.0, 0.0, TC_INERTIA_KG_M2, 0.97, 100.0).is_finite());
+    // Far above the floor: the unfloored balance, to the floor's ε²/(4(ω − ω_min)) (1.2e-8
+    // relative here).
+    let w = rpm(44_000.0);
+    let a = shaft_acceleration(30e3_f64, 25e3, w, TC_INERTIA_KG_M2, 0.97, 100.0);
+    let exact = (0.97 * 30e3 - 25e3) / (TC_INERTIA_KG_M2 * w);
+    assert!(((a - exact) / exact).abs() < 2e-8, "{a} vs {exact}");
+    // At standstill the floor holds the speed at ω_min (the smooth maximum of 0 and ω_min
+    // exceeds ω_min by ε²/(4 ω_min) = 2.5e-3 rad/s): finite, with the sign of the net power.
+    let a0 = shaft_acceleration(0.0_f64, 10.0, 0.0, TC_INERTIA_KG_M2, 0.97, 100.0);
+    let floored = -10.0 / (TC_INERTIA_KG_M2 * 100.0);
+    assert!(((a0 - floored) / floored).abs() < 1e-4, "{a0} vs {floored}");
+    // C¹ through the floor: the AD derivative in ω equals a central difference there.
+    let at = |w: f64| shaft_acceleration(10.0_f64, 0.0, w, 1.0, 1.0, 100.0);
+    let da = shaft_acceleration(Dual64::from(10.0), Dual64::from(0.0), Dual64::new(100.0, 1.0), 1.0, 1.0, 100.0);
+    let h = 1e-4;
+    let fd = (at(100.0 + h) - at(100.0 - h)) / (2.0 * h);
+    assert!((da.eps - fd).abs() < 1e-6 * fd.abs(), "{} vs {fd}", da.eps);
 }
 
 // ----------------------------------------------------------------------------------
