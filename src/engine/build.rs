@@ -9,6 +9,7 @@ use crate::physics::combustion::{IgnitionDelay, IgnitionDelayCorrelation, Watson
 use crate::physics::friction::{RezekaHenein, RingFrictionModel, StribeckRing, TransientFriction};
 use crate::physics::heat_transfer::{Annand, WallParams, Woschni};
 use crate::physics::kinematics::CrankGeometry;
+use crate::physics::smoke::SmokeParams;
 use crate::physics::valves::ValveGeometry;
 use crate::thermo::GasModel;
 use crate::turbo::{Compressor, ExtrapCounter, MapError, MapScale, Turbine};
@@ -254,8 +255,8 @@ pub struct Engine {
     pub governor: GovernorParams,
     /// Brake.
     pub brake: BrakeParams,
-    /// Smoke constants s1, s2.
-    pub smoke: (f64, f64),
+    /// Smoke correlation (s1, s2 from the model; the Bosch scale's top at 10 BSN).
+    pub smoke: SmokeParams,
     /// Load demand against transient time [%], set from the scenario.
     pub load: Schedule,
     /// Governor setting change against transient time [rpm], set from the scenario.
@@ -567,7 +568,7 @@ impl Engine {
                 fl_omega: b.full_load_speed_rpm.iter().map(|&r| rpm_to_rad_s(r)).collect(),
                 fl_torque: b.full_load_torque_nm.clone(),
             },
-            smoke: (m.smoke.s1, m.smoke.s2),
+            smoke: SmokeParams { s1: m.smoke.s1, s2: m.smoke.s2, ..SmokeParams::default() },
             load: Schedule::default(),
             lever: Schedule::default(),
             initial_speed_hint: rpm_to_rad_s(1000.0),

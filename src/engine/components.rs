@@ -10,7 +10,7 @@ use super::events::Modes;
 use super::rhs::Gas;
 use crate::config::model::FrictionCfg;
 use crate::error::{ConfigError, Issue};
-use crate::physics::friction::{FmepReference, RezekaHenein};
+use crate::physics::friction::{FmepReference, RezekaHenein, fmep_to_mean_torque};
 use crate::physics::heat_transfer::{WoschniPhase, WoschniReference, wall_node_rates};
 use crate::physics::kinematics::CrankGeometry;
 use crate::physics::{smooth_sign, soft_clamp};
@@ -281,7 +281,7 @@ impl Engine {
             Friction::RezekaHenein(rh) => rh.engine_torque(omega, env.mu_friction),
             Friction::MeanFmep { fmep_ref, slope, omega_ref } => {
                 let fmep = (omega - *omega_ref) * *slope + *fmep_ref;
-                fmep * (self.swept_volume_total() / (4.0 * PI)) * smooth_sign(omega, 0.5)
+                fmep_to_mean_torque(fmep, self.swept_volume_total()) * smooth_sign(omega, 0.5)
             }
         }
     }

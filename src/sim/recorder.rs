@@ -293,8 +293,8 @@ impl Recorder {
         let (_, e0) = invariants(e, y0);
         let fuel_energy = (burned * e.lhv).max(1e-9);
         let afr = if self.fuel_total > 0.0 { self.air / self.fuel_total } else { f64::INFINITY };
-        let (s1, s2) = e.smoke;
-        let smoke = if afr.is_finite() { (s1 * (-s2 * afr).exp()).clamp(0.0, 10.0) } else { 0.0 };
+        // With no fuel in the cycle the AFR is infinite and the correlation gives 0.
+        let smoke = e.smoke.bsn(afr);
         let n = self.samples.max(1) as f64;
         self.cycles.push(CycleRecord {
             cycle: self.next_cycle_number,
