@@ -5,6 +5,7 @@ use super::Schedule;
 use super::layout::Layout;
 use crate::config::model::{ModelConfig, WallCfg};
 use crate::error::{ConfigError, Issue};
+use crate::physics::brake::BrakeParams;
 use crate::physics::combustion::{IgnitionDelay, IgnitionDelayCorrelation, WatsonWiebe, WhitehouseWay};
 use crate::physics::friction::{RezekaHenein, RingFrictionModel, StribeckRing, TransientFriction};
 use crate::physics::heat_transfer::{Annand, WallParams, Woschni};
@@ -77,21 +78,6 @@ pub struct AftercoolerParams {
 
 /// Mechanical governor constants (the law is in `physics::governor`).
 pub use crate::physics::governor::GovernorParams;
-
-/// Brake constants.
-#[derive(Clone, Debug)]
-pub struct BrakeParams {
-    /// Constant torque [N m].
-    pub c1: f64,
-    /// Speed exponent.
-    pub exponent: f64,
-    /// Fill lag [s].
-    pub tau_fill: f64,
-    /// Full-load torque curve: speeds [rad/s].
-    pub fl_omega: Vec<f64>,
-    /// Full-load torque [N m].
-    pub fl_torque: Vec<f64>,
-}
 
 /// Friction model choice.
 #[derive(Clone, Debug)]

@@ -13,7 +13,7 @@ use crate::error::{ConfigError, Issue};
 use crate::physics::friction::{FmepReference, RezekaHenein, fmep_to_mean_torque};
 use crate::physics::heat_transfer::{WoschniPhase, WoschniReference, wall_node_rates};
 use crate::physics::kinematics::CrankGeometry;
-use crate::physics::{smooth_sign, soft_clamp};
+use crate::physics::{interp1, smooth_sign, soft_clamp};
 use crate::scalar::{Scalar, c, reg_root};
 use crate::turbo::ExtrapCounter;
 use crate::units::{bar, rpm_to_rad_s};
@@ -36,19 +36,6 @@ pub struct CompressorFlow<S> {
     pub mdot: S,
     /// Outlet total temperature [K].
     pub t02: S,
-}
-
-/// Linear interpolation in a table `xs` (increasing) → `ys`, clamped at the ends.
-pub fn interp1(xs: &[f64], ys: &[f64], x: f64) -> f64 {
-    if x <= xs[0] {
-        return ys[0];
-    }
-    if x >= xs[xs.len() - 1] {
-        return ys[ys.len() - 1];
-    }
-    let i = xs.partition_point(|&v| v <= x);
-    let t = (x - xs[i - 1]) / (xs[i] - xs[i - 1]);
-    ys[i - 1] + t * (ys[i] - ys[i - 1])
 }
 
 /// Rezeka–Henein constants set so the cycle-mean fmep at the reference speed equals the
@@ -134,7 +121,7 @@ impl Engine {
 
     /// Full-load torque at speed ω [N m] (defines "load %").
     pub fn full_load_torque(&self, omega: f64) -> f64 {
-        interp1(&self.brake.fl_omega, &self.brake.fl_torque, omega)
+        self.brake.full_load_torque(omega)
     }
 
     /// Compressor flow from the map at shaft speed ω_tc [rad/s] and pressure ratio `pr`,
@@ -284,12 +271,6 @@ impl Engine {
                 fmep_to_mean_torque(fmep, self.swept_volume_total()) * smooth_sign(omega, 0.5)
             }
         }
-    }
-
-    /// Brake torque [N m]: T = C1 + L · T_ref (ω/ω_ref)^s, L the (lagged) load fraction.
-    pub fn brake_torque<S: Scalar>(&self, load: S, omega: S, modes: &Modes) -> S {
-        let ratio = crate::physics::pow_pos(omega / modes.brake_ref_omega, self.brake.exponent);
-        load * ratio * modes.brake_ref_torque + self.brake.c1
     }
 }
 

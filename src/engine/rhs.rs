@@ -401,9 +401,9 @@ impl Engine {
         let load = y[l.brake];
         if modes.transient {
             let cmd = self.load.at(t_tr) / 100.0;
-            dy[l.brake] = (-load + cmd) / self.brake.tau_fill;
+            dy[l.brake] = self.brake.fill_rate(load, cmd);
         }
-        let torque_brake = self.brake_torque(load, omega, modes);
+        let torque_brake = self.brake.torque(load, omega, modes.brake_ref_torque, modes.brake_ref_omega);
 
         // ---- crankshaft
         dy[l.crank + crank::THETA] = omega;

@@ -113,6 +113,20 @@ pub fn pow_pos_s<S: Scalar>(x: S, n: S) -> S {
     }
 }
 
+/// Linear interpolation in a table `xs` (increasing, at least one point) → `ys`, held at
+/// the ends; same unit as `ys`.
+pub fn interp1(xs: &[f64], ys: &[f64], x: f64) -> f64 {
+    if x <= xs[0] {
+        return ys[0];
+    }
+    if x >= xs[xs.len() - 1] {
+        return ys[ys.len() - 1];
+    }
+    let i = xs.partition_point(|&v| v <= x);
+    let t = (x - xs[i - 1]) / (xs[i] - xs[i - 1]);
+    ys[i - 1] + t * (ys[i] - ys[i - 1])
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
