@@ -296,9 +296,7 @@ impl Compressor {
     /// reproduced exactly). Errors: the map's or the scale's validation problems.
     pub fn new(map: CompressorMap, scale: MapScale) -> Result<Self, MapError> {
         map.validate()?;
-        let mut is = Issues::default();
-        scale.check(&mut is);
-        is.finish(COMP_WHAT)?;
+        scale.validate(COMP_WHAT)?;
         let n_max_rpm = map.speed_lines.last().map(|l| l.n_corr_rpm).unwrap_or(1.0);
         let mut nu = Vec::with_capacity(map.speed_lines.len());
         let mut lines = Vec::with_capacity(map.speed_lines.len());
@@ -365,9 +363,7 @@ impl Compressor {
 
     /// Replaces the calibration multipliers; each must be finite and > 0.
     pub fn set_scale(&mut self, scale: MapScale) -> Result<(), MapError> {
-        let mut is = Issues::default();
-        scale.check(&mut is);
-        is.finish(COMP_WHAT)?;
+        scale.validate(COMP_WHAT)?;
         self.scale = scale;
         Ok(())
     }

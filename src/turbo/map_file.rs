@@ -113,9 +113,12 @@ impl Default for MapScale {
 }
 
 impl MapScale {
-    pub(super) fn check(&self, issues: &mut Issues) {
+    /// Every multiplier finite and > 0; the error names the map (`what`) and the field.
+    pub fn validate(&self, what: &str) -> Result<(), MapError> {
+        let mut issues = Issues::default();
         issues.positive("scale.flow", self.flow, false);
         issues.positive("scale.eta", self.eta, false);
         issues.positive("scale.pr", self.pr, false);
+        issues.finish(what)
     }
 }

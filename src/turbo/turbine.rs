@@ -276,9 +276,7 @@ impl Turbine {
     /// in reduced speed. Units: reduced speed → rad/s/K^0.5, reduced flow → per Pa.
     pub fn new(map: TurbineMap, scale: MapScale) -> Result<Self, MapError> {
         map.validate()?;
-        let mut is = Issues::default();
-        scale.check(&mut is);
-        is.finish(TURB_WHAT)?;
+        scale.validate(TURB_WHAT)?;
         let mut n_red = Vec::new();
         let mut lines = Vec::new();
         let mut er_table_min = f64::INFINITY;
@@ -337,9 +335,7 @@ impl Turbine {
 
     /// Replaces the calibration multipliers; each must be finite and > 0.
     pub fn set_scale(&mut self, scale: MapScale) -> Result<(), MapError> {
-        let mut is = Issues::default();
-        scale.check(&mut is);
-        is.finish(TURB_WHAT)?;
+        scale.validate(TURB_WHAT)?;
         self.scale = scale;
         Ok(())
     }
