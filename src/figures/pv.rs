@@ -5,6 +5,7 @@
 use super::{BLUE, Figure, FigureError, RED, Table, msg, padded_range, tick};
 use crate::physics::kinematics::CrankGeometry;
 use plotters::coord::Shift;
+use plotters::coord::ranged1d::ValueFormatter;
 use plotters::prelude::*;
 
 /// A cycle of the traces: samples from 180 °CA before cylinder 1's firing TDC onwards.
@@ -80,82 +81,73 @@ impl Figure for PvFigure {
         let vmin = v_dm3.iter().flatten().copied().fold(f64::INFINITY, f64::min);
         let pmin = self.cycles.iter().flat_map(|c| c.p_bar.iter()).copied().fold(f64::INFINITY, f64::min);
         let pmax = self.cycles.iter().flat_map(|c| c.p_bar.iter()).copied().fold(0.0, f64::max);
-        let colors = [BLUE, RED];
-        let xlab = "cylinder 1 volume [dm³]";
-        let ylab = "cylinder pressure [bar]";
-        // Log–log.
-        let mut chart = ChartBuilder::on(&halves[0])
+        // Per cycle: its (V, p) points and legend name. The log–log panel drops p ≤ 0.
+        let loops: Vec<(Vec<(f64, f64)>, &String)> = v_dm3
+            .iter()
+            .zip(&self.cycles)
+            .zip(&names)
+            .map(|((v, c), name)| (v.iter().copied().zip(c.p_bar.iter().copied()).collect(), name))
+            .collect();
+        let positive: Vec<(Vec<(f64, f64)>, &String)> =
+            loops.iter().map(|(pts, name)| (pts.iter().copied().filter(|(_, p)| *p > 0.0).collect(), *name)).collect();
+        let log_log = ChartBuilder::on(&halves[0])
             .caption("log–log", ("sans-serif", 16))
             .margin(12)
             .x_label_area_size(45)
             .y_label_area_size(60)
             .build_cartesian_2d((vmin * 0.9..v1.max(vmin * 1.1)).log_scale(), (pmin * 0.8..pmax * 1.3).log_scale())
             .map_err(msg)?;
-        chart
-            .configure_mesh()
-            .x_desc(xlab)
-            .y_desc(ylab)
-            .label_style(("sans-serif", 13))
-            .axis_desc_style(("sans-serif", 15))
-            .x_label_formatter(&tick)
-            .y_label_formatter(&tick)
-            .light_line_style(WHITE.mix(0.0))
-            .draw()
-            .map_err(msg)?;
-        for (i, (c, v)) in self.cycles.iter().zip(&v_dm3).enumerate() {
-            let col = colors[i % 2];
-            let pts: Vec<(f64, f64)> =
-                v.iter().copied().zip(c.p_bar.iter().copied()).filter(|(_, p)| *p > 0.0).collect();
-            chart
-                .draw_series(LineSeries::new(pts, col.stroke_width(2)))
-                .map_err(msg)?
-                .label(names[i].clone())
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], col.stroke_width(2)));
-        }
-        chart
-            .configure_series_labels()
-            .label_font(("sans-serif", 14))
-            .border_style(BLACK)
-            .background_style(WHITE)
-            .draw()
-            .map_err(msg)?;
-        // Linear.
-        let mut chart = ChartBuilder::on(&halves[1])
+        draw_loops(log_log, &positive)?;
+        let linear = ChartBuilder::on(&halves[1])
             .caption("linear", ("sans-serif", 16))
             .margin(12)
             .x_label_area_size(45)
             .y_label_area_size(60)
             .build_cartesian_2d(v0.min(0.0)..v1, p0.min(0.0)..p1)
             .map_err(msg)?;
-        chart
-            .configure_mesh()
-            .x_desc(xlab)
-            .y_desc(ylab)
-            .label_style(("sans-serif", 13))
-            .axis_desc_style(("sans-serif", 15))
-            .x_label_formatter(&tick)
-            .y_label_formatter(&tick)
-            .light_line_style(WHITE.mix(0.0))
-            .draw()
-            .map_err(msg)?;
-        for (i, (c, v)) in self.cycles.iter().zip(&v_dm3).enumerate() {
-            let col = colors[i % 2];
-            let pts: Vec<(f64, f64)> = v.iter().copied().zip(c.p_bar.iter().copied()).collect();
-            chart
-                .draw_series(LineSeries::new(pts, col.stroke_width(2)))
-                .map_err(msg)?
-                .label(names[i].clone())
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], col.stroke_width(2)));
-        }
-        chart
-            .configure_series_labels()
-            .label_font(("sans-serif", 14))
-            .border_style(BLACK)
-            .background_style(WHITE)
-            .draw()
-            .map_err(msg)?;
+        draw_loops(linear, &loops)?;
         Ok(())
     }
+}
+
+/// One panel of the p–V figure: axes, mesh and legend, and each cycle's loop (blue, then
+/// red) on whatever axis scales `chart` was built with (log–log or linear).
+fn draw_loops<'a, DB, X, Y>(
+    mut chart: ChartContext<'a, DB, Cartesian2d<X, Y>>,
+    loops: &[(Vec<(f64, f64)>, &String)],
+) -> Result<(), String>
+where
+    DB: DrawingBackend + 'a,
+    X: Ranged<ValueType = f64> + ValueFormatter<f64>,
+    Y: Ranged<ValueType = f64> + ValueFormatter<f64>,
+{
+    chart
+        .configure_mesh()
+        .x_desc("cylinder 1 volume [dm³]")
+        .y_desc("cylinder pressure [bar]")
+        .label_style(("sans-serif", 13))
+        .axis_desc_style(("sans-serif", 15))
+        .x_label_formatter(&tick)
+        .y_label_formatter(&tick)
+        .light_line_style(WHITE.mix(0.0))
+        .draw()
+        .map_err(msg)?;
+    for (i, (pts, name)) in loops.iter().enumerate() {
+        let col = [BLUE, RED][i % 2];
+        chart
+            .draw_series(LineSeries::new(pts.iter().copied(), col.stroke_width(2)))
+            .map_err(msg)?
+            .label(name.as_str())
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], col.stroke_width(2)));
+    }
+    chart
+        .configure_series_labels()
+        .label_font(("sans-serif", 14))
+        .border_style(BLACK)
+        .background_style(WHITE)
+        .draw()
+        .map_err(msg)?;
+    Ok(())
 }
 
 #[cfg(test)]
