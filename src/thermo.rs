@@ -470,7 +470,8 @@ impl GasModel {
     }
 
     /// Burned fraction of complete lean products at air excess ratio λ ≥ 1 [-]:
-    /// x = F/(1 + F), F = F_st/λ (products of fuel mass F per kg of air).
+    /// x = F/(1 + F), F = F_st/λ (products of fuel mass F per kg of air); λ [-]. The
+    /// inverse of [`GasModel::lambda_from_x`] (physics.md §1.3).
     pub fn x_from_lambda(&self, lambda: f64) -> f64 {
         let f = self.f_stoich() / lambda;
         f / (1.0 + f)
@@ -499,7 +500,8 @@ impl GasModel {
         y_o2 * self.r_species[0] / self.r_gas(x)
     }
 
-    /// Species specific heats cp_i(T) [J/(kg K)], order O2, N2, CO2, H2O (NASA TM-4513).
+    /// Species specific heats cp_i(T) [J/(kg K)], T \[K\], order O2, N2, CO2, H2O (NASA
+    /// TM-4513; physics.md §1.1).
     pub fn cp_species<S: Scalar>(&self, t: S) -> [S; N_SPECIES] {
         std::array::from_fn(|i| self.species[i].cp_mass(t))
     }
@@ -560,7 +562,8 @@ impl GasModel {
         self.h_sensible(t, x) - self.r_gas(x) * t
     }
 
-    /// (∂h_s/∂x)_T = Σ (dY_i/dx) h_s,i(T) [J/kg] (exact: h_s is linear in x).
+    /// (∂h_s/∂x)_T = Σ (dY_i/dx) h_s,i(T) [J/kg], T \[K\] (physics.md §1.3, §1.5; exact: h_s
+    /// is linear in x).
     pub fn dh_dx<S: Scalar>(&self, t: S) -> S {
         let hs = self.h_sensible_species(t);
         (0..N_SPECIES).fold(S::zero(), |acc, i| acc + hs[i] * self.dy_dx[i])

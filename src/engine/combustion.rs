@@ -40,7 +40,13 @@ impl Engine {
     }
 
     /// Combustion rates of cylinder block `yc` (its `cyl.*` states) with modes `m`; `zone`
-    /// is where the fuel is injected (prechamber, or the main chamber for DI).
+    /// is where the fuel is injected (prechamber, or the main chamber for DI); ω [rad/s].
+    /// Rates as on [`CombustionRates`] ([kg/s], [1/s], [rad/s]). Laws: the Livengood–Wu
+    /// delay integral of the selected correlation (physics.md §5.3) at the zone's p and T,
+    /// with S̄p = ω S/π and the trapped φ = m_f,cyc/(F_st m); then Whitehouse–Way P and R
+    /// (physics.md §5.1: P at the zone's p_O2, R at the share-weighted p_O2 and T of both
+    /// chambers, the IDI split of the module docs, physics.md §2.3) or the Watson
+    /// double-Wiebe rate ṁ_b = m_f,cyc (ω/Δθ_comb) d(m_b/m_f)/dτ (physics.md §5.2).
     pub fn combustion_rates<S: Scalar>(
         &self,
         yc: &[S],

@@ -40,7 +40,11 @@ pub struct CompressorFlow<S> {
 
 /// Rezeka–Henein constants set so the cycle-mean fmep at the reference speed equals the
 /// model's `fmep_ref_bar` (the way NTUA set them), using a representative fired
-/// pressure curve (compression to 3× boost, Wiebe-like peak ~ 100 bar).
+/// pressure curve (polytropic compression, n = 1.35, from 1.6 bar at BDC, plus a 40 bar
+/// Gaussian bump centred 0.15 rad (8.6 °CA) after TDC: 111 bar peak; 1.5 bar in the
+/// gas-exchange strokes). Method and shapes: [`RezekaHenein::calibrate_to_fmep`]
+/// (physics.md §7.1); the reference oil is SAE 30 at 90 °C, `fmep_ref_bar` [bar] at
+/// `reference_speed_rpm` [rpm], `vd_total` [m³].
 pub fn calibrated_rezeka_henein(
     geom: &CrankGeometry,
     n_cyl: usize,
@@ -92,8 +96,9 @@ pub fn calibrated_rezeka_henein(
 }
 
 impl Wall {
-    /// dT/dt of the gas-side and coolant-side nodes [K/s] (physics.md §6.3), with the heat
-    /// capacities divided by `divisor` (> 1 only in the steady-state search).
+    /// dT/dt of the gas-side and coolant-side nodes [K/s] (physics.md §6.3; equations on
+    /// [`wall_node_rates`]), with the heat capacities divided by `divisor` (> 1 only in the
+    /// steady-state search). `q_gas` [W] into the surface, node and sink temperatures [K].
     pub fn node_rates<S: Scalar>(&self, q_gas: S, t_wg: S, t_wc: S, t_sink: f64, divisor: f64) -> (S, S) {
         let (a, b) = wall_node_rates(q_gas, t_wg, t_wc, t_sink, &self.params);
         (a * divisor, b * divisor)
@@ -102,31 +107,38 @@ impl Wall {
 
 impl Engine {
     /// Dynamic SOI relative to firing TDC [rad] (negative = before TDC) at speed ω [rad/s]:
-    /// −(SOI_ref + advance·(ω − ω_ref)).
+    /// −(SOI_ref + advance·(ω − ω_ref)), SOI_ref [rad], advance [rad per rad/s]: static SOI
+    /// plus a speed advance (physics.md §10.2; the linear advance law is the project's [F]).
     pub fn soi_local(&self, omega: f64) -> f64 {
         -(self.soi_btdc + self.soi_advance * (omega - self.soi_ref_omega))
     }
 
-    /// Fuel per stroke [kg] from the pump map, bilinear in rack fraction and speed
-    /// [rad/s], clamped at the table edges (NTUA: measured Bosch PE-P map).
+    /// Fuel per stroke m_f,cyc = f(y, ω) [kg] from the pump map, bilinear in rack fraction y
+    /// [-] and speed ω [rad/s], clamped at the table edges (physics.md §10.2; NTUA: measured
+    /// Bosch PE-P map).
     pub fn fuel_per_stroke(&self, rack: f64, omega: f64) -> f64 {
         let col: Vec<f64> = self.pump_fuel.iter().map(|row| interp1(&self.pump_omega, row, omega)).collect();
         interp1(&self.pump_rack, &col, rack).max(0.0)
     }
 
-    /// Injection duration [rad of crank]: proportional to the fuel quantity, at least the minimum.
+    /// Injection duration Δθ_inj = max(Δθ_ref m_f/m_f,ref, Δθ_min) [rad of crank], fuel m_f
+    /// [kg]: proportional to the fuel quantity, at least the minimum. The project's
+    /// construction: a rectangular rate of fixed height per crank angle (physics.md §5.1 [F]:
+    /// no measured needle lift).
     pub fn injection_duration(&self, fuel: f64) -> f64 {
         (self.inj_dur_ref * fuel / self.inj_fuel_ref).max(self.inj_dur_min)
     }
 
-    /// Full-load torque at speed ω [N m] (defines "load %").
+    /// Full-load torque [N m] at speed ω [rad/s] (defines "load %"), interpolated in the
+    /// model's curve ([`crate::physics::brake::BrakeParams::full_load_torque`]).
     pub fn full_load_torque(&self, omega: f64) -> f64 {
         self.brake.full_load_torque(omega)
     }
 
     /// Compressor flow from the map at shaft speed ω_tc [rad/s] and pressure ratio `pr`,
     /// inlet p1 [Pa], T1 [K]: ṁ = ṁ_corr (p1/p_ref)/sqrt(T1/T_ref),
-    /// T02 = T1 (1 + (PR^((γ−1)/γ) − 1)/η) (physics.md §9.1–9.2).
+    /// T02 = T1 (1 + (PR^((γ−1)/γ) − 1)/η) (physics.md §9.1–9.2); `pr` [-], ṁ [kg/s], T02
+    /// \[K\]. η is softly floored at 0.3, γ is that of air at T1.
     pub fn compressor_flow<S: Scalar>(
         &self,
         omega_tc: S,
@@ -149,6 +161,9 @@ impl Engine {
 
     /// Aftercooler core flow from the hot side to the intake manifold [kg/s]:
     /// ṁ = C sqrt(ρ_up) regRoot(Δp) (quadratic loss Δp = ṁ²/(C² ρ), regularised near Δp = 0).
+    /// The loss is physics.md §9.6's Δp_ac = k_ac ṁ²/ρ (C = 1/sqrt(k_ac) [m²]); regRoot is
+    /// Modelica's (physics.md §3.3) with δ = 50 Pa. ρ [kg/m³], Δp [Pa]. Also returns whether
+    /// the hot side is the donor.
     pub fn aftercooler_flow<S: Scalar>(&self, cac: &Gas<S>, im: &Gas<S>) -> (S, bool) {
         let dp = cac.p - im.p;
         let donor = dp.re() >= 0.0;
@@ -156,14 +171,17 @@ impl Engine {
         (rho.sqrt() * reg_root(dp, 50.0) * self.ac.flow_const, donor)
     }
 
-    /// Aftercooler effectiveness, linear in flow between the zero-flow and reference values,
-    /// held within [0, 1] ("a function of load", 1998 paper).
+    /// Aftercooler effectiveness ε = ε_low + (ε_ref − ε_low) ṁ/ṁ_ref [-], ṁ [kg/s]: linear in
+    /// flow between the zero-flow and reference values, held within [0, 1] ("a function of
+    /// load", 1998 paper), for T2' = T2 − ε (T2 − T_w) (physics.md §9.6).
     pub fn aftercooler_effectiveness<S: Scalar>(&self, mdot: S) -> S {
         let e = (mdot / self.ac.mdot_ref) * (self.ac.eff_ref - self.ac.eff_low) + self.ac.eff_low;
         soft_clamp(e, 0.0, 1.0, 0.01)
     }
 
-    /// One turbine entry fed by an exhaust branch: (mass flow [kg/s], power [W]).
+    /// One turbine entry fed by an exhaust branch: (mass flow [kg/s], power [W]) at the
+    /// branch's p03 \[Pa\], T03 \[K\], cp and γ, outlet pressure `p4` \[Pa\] and shaft
+    /// speed ω_tc [rad/s] (physics.md §9.3; [`crate::turbo::Turbine::turbine_entry`]).
     pub fn turbine_flow<S: Scalar>(&self, g: &Gas<S>, p4: f64, omega_tc: S, counter: &ExtrapCounter) -> (S, S) {
         let tp = self.turbine.turbine_entry(g.p, g.t, c(p4), omega_tc, g.cp, g.gamma, counter);
         (tp.mdot, tp.power)
@@ -174,7 +192,10 @@ impl Engine {
     /// Annand: velocity S̄p (prechamber: max(S̄p, |u_throat|)), radiation after ignition.
     /// Woschni: gas-exchange constants while a valve is open, compression constants before
     /// ignition, combustion constants after; motored pressure from this cycle's IVC state;
-    /// radiation is inside Woschni's correlation.
+    /// radiation is inside Woschni's correlation. Equations and sources on
+    /// [`crate::physics::heat_transfer::Annand`] (physics.md §6.1) and
+    /// [`crate::physics::heat_transfer::Woschni`] (physics.md §6.2). `crank_phi` [rad],
+    /// `v_mc` [m³], `mean_piston_speed` and `u_throat` [m/s].
     #[allow(clippy::too_many_arguments)]
     pub fn cylinder_heat_transfer<S: Scalar>(
         &self,
@@ -227,7 +248,9 @@ impl Engine {
         }
     }
 
-    /// Gas-to-wall heat flow [W]: Annand convection plus radiation while `radiating` (0–1).
+    /// Gas-to-wall heat flow `Q̇ = h A (T_g − T_w) + c(w) A (T_g⁴ − T_w⁴)` [W]: Annand
+    /// convection plus radiation while `radiating` w (0–1) (Annand 1963; physics.md §6.1).
+    /// h [W/(m² K)], A [m²], T \[K\].
     pub fn wall_heat<S: Scalar>(&self, h: S, area: S, t_gas: S, t_wall: S, radiating: S) -> S {
         self.annand.heat_flow(h, area, t_gas, t_wall, radiating) * 1.0
     }
@@ -235,6 +258,9 @@ impl Engine {
     /// Oil viscosity the friction sees [Pa s]: with the `oil_viscosity_friction` mechanism
     /// μ_ref (μ/μ_ref)^s of the scenario's oil μ, else the reference oil μ_ref of the friction
     /// constants. Constant for a run: evaluated once at set-up into `Environment::mu_friction`.
+    /// μ, μ_ref [Pa s] (Vogel, physics.md §8). The power law in s is the project's
+    /// construction (a mechanism knob: s = 0 friction blind to the oil, s = 1 the full
+    /// viscosity dependence of the hydrodynamic terms of physics.md §7.1), not from a source.
     pub fn friction_viscosity_for(&self, mu_oil: f64, mu_oil_ref: f64) -> f64 {
         match self.mech.oil_viscosity_exponent {
             Some(1.0) => mu_oil,
@@ -243,8 +269,10 @@ impl Engine {
         }
     }
 
-    /// Friction torque of one cylinder [N m] at its crank angle φ from firing TDC.
-    /// `sin_phi` = sin φ [-] (from the slider kinematics).
+    /// Friction torque of one cylinder [N m] at its crank angle φ from firing TDC [rad]:
+    /// Rezeka–Henein terms 1–4 (physics.md §7.1), 0 for the mean-fmep model (all of it is in
+    /// [`Self::engine_friction`]). `sin_phi` = sin φ [-] (from the slider kinematics),
+    /// ω [rad/s], `p_cyl` \[Pa\], `dxdth` [m/rad].
     pub fn cylinder_friction<S: Scalar>(
         &self,
         phi: S,
@@ -262,7 +290,11 @@ impl Engine {
         }
     }
 
-    /// Engine-level friction torque [N m] (auxiliaries and bearings, or the whole mean fmep).
+    /// Engine-level friction torque [N m] (auxiliaries and bearings, or the whole mean fmep)
+    /// at ω [rad/s]. Rezeka–Henein: terms 5 + 6 (physics.md §7.1). Mean fmep:
+    /// `T = fmep V_d/(4π) sgn_s(ω)`, fmep = fmep_ref + k (ω − ω_ref) [Pa] (definition of mean
+    /// effective pressure; the fmep linear in speed is the project's simplification of the
+    /// physics.md §7.4 mean-fmep approach).
     pub fn engine_friction<S: Scalar>(&self, omega: S, env: &Environment) -> S {
         match &self.friction {
             Friction::RezekaHenein(rh) => rh.engine_torque(omega, env.mu_friction),
@@ -300,16 +332,19 @@ impl Engine {
         omega_tc * (30.0 / PI) / (t1 / self.compressor.t_ref()).sqrt()
     }
 
-    /// Compressor inlet total pressure p01 = p_amb − Δp_filter [Pa] (physics.md §9).
+    /// Compressor inlet total pressure p01 = p_amb − Δp_filter [Pa] (physics.md §9.3 gives
+    /// p_atm − k_f ṁ² [F]; here Δp_filter is a constant [Pa]).
     pub fn compressor_inlet_pressure(&self, env: &Environment) -> f64 {
         env.p_amb - self.tc.filter_dp
     }
 
     /// Pressure ratio at which the compressor map is read: the plenum ratio, corrected by
-    /// the transient-compressor mechanism (eq. 4) while the shaft accelerates: during
-    /// acceleration the compressor gives a lower ratio than its steady map at the same flow,
-    /// so the map is read at PR_st = PR / (1 − c ā/a_max). Only acceleration counts, and only
-    /// in the transient (the steady search runs the shaft with a reduced inertia).
+    /// the transient-compressor mechanism (1998 paper, eq. 4; physics.md §9.5 [F]) while the
+    /// shaft accelerates: during acceleration the compressor gives a lower ratio than its
+    /// steady map at the same flow, so the map is read at PR_st = PR / (1 − c ā/a_max),
+    /// the inverse of PR_tr = PR_st (1 − c ā/a_max). Only acceleration counts, and only
+    /// in the transient (the steady search runs the shaft with a reduced inertia). PR [-],
+    /// p1 \[Pa\], ā the filtered shaft acceleration state [rad/s²].
     pub fn compressor_pressure_ratio<S: Scalar>(&self, cac: &Gas<S>, p1: f64, y: &[S], modes: &Modes) -> S {
         let pr = cac.p / p1;
         match (self.mech.transient_compressor, self.layout.turbo_accel) {

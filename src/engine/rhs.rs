@@ -123,10 +123,13 @@ fn transfer<S: Scalar>(mdot: S, a_is_donor: bool, a: &Gas<S>, b: &Gas<S>, pa: &m
 }
 
 impl Engine {
-    /// Gas state of a volume of size `v` [m³] from its block `[m, mb, U]`.
+    /// Gas state of a volume of size `v` [m³] from its block `[m, mb, U]` [kg, kg, J]:
+    /// x = mb/m, T, h_s and cp from u = U/m ([`crate::thermo::GasModel::state_from_u`]),
+    /// p = m R(x) T/V and γ = cp/(cp − R) (ideal gas, physics.md §1.2), ρ = m/V.
     pub fn gas_state<S: Scalar>(&self, y: &[S], v: S) -> Gas<S> {
         let m = y[vol::M];
-        // Guard the composition against round-off at tiny masses: x stays in [0, 1).
+        // Burned-gas fraction, unclamped: the driver rejects a state with m ≤ 0 after every
+        // accepted step, and the property fits are evaluated for any x.
         let x = y[vol::MB] / m;
         let u = y[vol::U] / m;
         let (t, h, cp) = self.gas.state_from_u(u, x);
@@ -136,12 +139,17 @@ impl Engine {
         Gas { m, x, t, p, r, cp, gamma: cp / (cp - r), h, rho: m / v }
     }
 
-    /// Main-chamber volume of cylinder `k` at crank angle `theta` [m³].
+    /// Main-chamber volume of cylinder `k` at crank angle `theta` [rad]:
+    /// V_mc = V(θ − θ_k) − V_pc [m³], θ_k the cylinder's phase (physics.md §2.3, §4).
     pub fn main_volume<S: Scalar>(&self, k: usize, theta: S) -> S {
         self.geom.volume(theta - self.phase[k]) - self.v_pc
     }
 
-    /// The right-hand side dy/dt at time `t` [s].
+    /// The right-hand side dy/dt at time `t` [s]: the filling-and-emptying balances of every
+    /// volume (physics.md §2.1–2.2), orifice flows through the valves and the throat (§3),
+    /// combustion (§5), wall heat (§6), friction (§7), turbocharger (§9), governor and brake
+    /// (§10), and the crankshaft I_eq dω/dt = Σ T_k − T_fr − T_L with the reciprocating
+    /// inertia's dω/dt part as I_eq = I + Σ m_rec (dx/dθ)² (§4). States and rates in SI.
     pub fn rhs<S: Scalar>(&self, env: &Environment, modes: &Modes, t: f64, y: &[S], dy: &mut [S]) {
         self.rhs_impl(env, modes, t, y, dy, None);
     }

@@ -128,7 +128,8 @@ impl Default for IgnitionDelay {
 
 impl IgnitionDelay {
     /// τ_id [s] of the selected correlation times `multiplier`; p [Pa], T [K], φ [-],
-    /// S̄p [m/s], ω [rad/s] (arguments a correlation does not use are ignored).
+    /// S̄p [m/s], ω [rad/s] (arguments a correlation does not use are ignored). The
+    /// correlations and their sources are on the functions (physics.md §5.3).
     pub fn tau_s<S: Scalar>(&self, p_pa: S, t_k: S, phi: S, mean_piston_speed: S, omega: S) -> S {
         let tau = match self.correlation {
             IgnitionDelayCorrelation::HardenbergHase => {
@@ -141,7 +142,8 @@ impl IgnitionDelay {
         tau * self.multiplier
     }
 
-    /// Livengood–Wu rate `1/τ_id` [1/s] for the delay-integral state.
+    /// Livengood–Wu rate `1/τ_id` [1/s] for the delay-integral state (Livengood & Wu 1955;
+    /// physics.md §5.3); arguments as [`Self::tau_s`].
     pub fn livengood_wu_rate<S: Scalar>(&self, p_pa: S, t_k: S, phi: S, mean_piston_speed: S, omega: S) -> S {
         livengood_wu_integrand(self.tau_s(p_pa, t_k, phi, mean_piston_speed, omega))
     }
@@ -174,8 +176,8 @@ pub fn oxygen_partial_pressure<S: Scalar>(p_pa: S, y_o2: S, molar_mass_mix: S) -
 /// the reaction cannot make the system arbitrarily stiff. Negative masses or p_O2 from
 /// solver overshoot give P = R = 0.
 ///
-/// Units: K [s⁻¹ Pa^−m]; K' [K^0.5 Pa⁻¹ s⁻²] (with ω in rad/s; multiply a K' quoted
-/// for N in rpm by 30/π).
+/// Units: K [s⁻¹ Pa^−m]; K' [K^0.5 Pa⁻¹ s⁻²] (with ω in rad/s; a K' quoted for N in rpm
+/// is multiplied by π/30, since K'_N/N = (K'_N π/30)/ω).
 ///
 /// Defaults [F: all to be calibrated against measured heat release or steady-state
 /// performance]: x = 2/3 (droplet-surface argument), m = 0.4, act = 7800 K (the commonly
@@ -215,7 +217,8 @@ impl Default for WhitehouseWay {
 }
 
 impl WhitehouseWay {
-    /// Preparation rate `P = K f_K M_i^(1−x) M_u^x p_O2^m` [kg/s] (Whitehouse & Way).
+    /// Preparation rate `P = K f_K M_i^(1−x) M_u^x p_O2^m` [kg/s] (Whitehouse & Way;
+    /// physics.md §5.1).
     /// `m_inj` M_i [kg], `m_unprep` M_u [kg], `p_o2` [Pa], `k_factor` f_K [-].
     /// Zero whenever M_i, M_u or p_O2 ≤ 0.
     pub fn preparation_rate<S: Scalar>(&self, m_inj: S, m_unprep: S, p_o2: S, k_factor: S) -> S {
@@ -242,7 +245,8 @@ impl WhitehouseWay {
         mi * mu * pow_pos(p_o2, self.m_o2_exp) * k_factor * self.k_prep
     }
 
-    /// Kinetic rate constant `k_R = K' p_O2 exp(−act/T)/(ω sqrt T)` [1/s] (uncapped);
+    /// Kinetic rate constant `k_R = K' p_O2 exp(−act/T)/(ω sqrt T)` [1/s] (uncapped;
+    /// Whitehouse & Way, physics.md §5.1, with ω for N);
     /// p_O2 [Pa] (floored at 0), T [K] (floored at 200 K), ω [rad/s] (floored).
     pub fn reaction_rate_constant<S: Scalar>(&self, p_o2: S, t_k: S, omega: S) -> S {
         let t = soft_floor(t_k, T_FLOOR_K, 10.0);
@@ -360,7 +364,8 @@ impl Default for WatsonWiebe {
 }
 
 impl WatsonWiebe {
-    /// Premixed fraction `β = 1 − a φ^b / τ_id[ms]^c`, clamped to [0, 1] [-].
+    /// Premixed fraction `β = 1 − a φ^b / τ_id[ms]^c`, clamped to [0, 1] [-] (Watson et al.
+    /// 1980; physics.md §5.2).
     /// `phi` [-] (floored at 0.01), `tau_id_s` [s] (floored at 1 μs). The clamp is hard
     /// (continuous): β is evaluated once per cycle at ignition.
     pub fn premixed_fraction<S: Scalar>(&self, phi: S, tau_id_s: S) -> S {
@@ -465,9 +470,11 @@ impl HiroyasuKadota {
     /// A for a hole nozzle [μm].
     pub const A_HOLE: f64 = 23.9;
 
-    /// SMD [m] from the mean injection pressure drop `dp_inj_pa` [Pa] (floored at
-    /// 0.1 MPa), the gas density `rho_gas` [kg/m³] (floored at 0.1) and the fuel volume
-    /// per stroke (per hole) `v_fuel_m3` [m³] (floored at 1e-3 mm³), so SMD > 0.
+    /// SMD [m], `SMD = A Δp^−0.135 ρ_a^0.121 V_f^0.131` in the units of the type
+    /// (Hiroyasu & Kadota; physics.md §5.4), from the mean injection pressure drop
+    /// `dp_inj_pa` [Pa] (floored at 0.1 MPa), the gas density `rho_gas` [kg/m³] (floored
+    /// at 0.1) and the fuel volume per stroke (per hole) `v_fuel_m3` [m³] (floored at
+    /// 1e-3 mm³), so SMD > 0.
     pub fn smd_m<S: Scalar>(&self, dp_inj_pa: S, rho_gas: S, v_fuel_m3: S) -> S {
         let dp_mpa = soft_floor(dp_inj_pa * 1e-6, 0.1, 0.05);
         let rho = soft_floor(rho_gas, 0.1, 0.05);

@@ -39,7 +39,8 @@ pub struct JournalBearing {
 
 impl JournalBearing {
     /// Petroff geometric factor `count · π D³ L / (4 c)` [m³] so that the Petroff
-    /// torque is `μ ω ·` this (shear stress μωR/c over the journal area 2πRL, times R).
+    /// torque is `μ ω ·` this (shear stress μωR/c over the journal area 2πRL, times R;
+    /// Petroff, physics.md §7.1 term 6). D, L, c [m].
     pub fn petroff_factor(&self) -> f64 {
         let c = self.radial_clearance_m.max(1e-9);
         self.count * PI * self.diameter_m.powi(3) * self.length_m / (4.0 * c)
@@ -228,7 +229,8 @@ impl FrictionBreakdown {
         self.ring_hydro + self.ring_mixed + self.skirt + self.valve_train + self.auxiliaries + self.bearings
     }
 
-    /// Friction mean effective pressure `fmep = 4π T̄ / V_d,total` [Pa] (4-stroke).
+    /// Friction mean effective pressure `fmep = 4π T̄ / V_d,total` [Pa] (4-stroke), V_d [m³]
+    /// (definition; [`mean_torque_to_fmep`]).
     pub fn fmep_pa(&self, v_d_total_m3: f64) -> f64 {
         mean_torque_to_fmep(self.total(), v_d_total_m3)
     }
@@ -457,7 +459,8 @@ impl RezekaHenein {
     /// Inputs: `theta_cyl` this cylinder's crank angle from firing TDC [rad] (any
     /// range; wrapped to the 720° cycle for the valve events), `omega` crank speed
     /// [rad/s], `p_cyl` cylinder pressure [Pa], `dxdtheta` piston dx/dθ [m/rad]
-    /// (physics.md §4), `mu_oil` oil viscosity [Pa s]. Equations in the type docs.
+    /// (physics.md §4), `mu_oil` oil viscosity [Pa s]. Equations in the type docs
+    /// (Rezeka & Henein SAE 840179; physics.md §7.1).
     pub fn cylinder_terms<S: Scalar>(
         &self,
         theta_cyl: S,
@@ -528,14 +531,15 @@ impl RezekaHenein {
         self.cylinder_terms(theta_cyl, omega, p_cyl, dxdtheta, mu_oil).total()
     }
 
-    /// Term 5, auxiliaries: `T5 = a5 (1 + k5 |ω|) · sgn_s(ω)` [N m], ω [rad/s].
+    /// Term 5, auxiliaries: `T5 = a5 (1 + k5 |ω|) · sgn_s(ω)` [N m], ω [rad/s] (physics.md
+    /// §7.1 term 5, a_5 + b_5 ω with b_5 = a5 k5).
     pub fn auxiliaries_torque<S: Scalar>(&self, omega: S) -> S {
         let abs_w = smooth_abs(omega, self.omega_sign_eps);
         (abs_w * self.k5 + 1.0) * smooth_sign(omega, self.omega_sign_eps) * self.a5
     }
 
     /// Term 6, crankshaft bearings (Petroff): `T6 = a6 μ ω Σ_b n_b π D³ L/(4c)` [N m];
-    /// ω [rad/s], μ [Pa s]. Odd in ω, so it needs no sign smoothing.
+    /// ω [rad/s], μ [Pa s] (physics.md §7.1 term 6). Odd in ω, so it needs no sign smoothing.
     pub fn bearing_torque<S: Scalar>(&self, omega: S, mu_oil: f64) -> S {
         let g = self.main_bearings.petroff_factor() + self.rod_bearings.petroff_factor();
         omega * (self.a6 * mu_oil.max(0.0) * g)
@@ -675,7 +679,8 @@ pub fn fmep_to_mean_torque<S: Scalar>(fmep_pa: S, v_d_total_m3: f64) -> S {
     fmep_pa * (v_d_total_m3 / CYCLE_RAD)
 }
 
-/// Inverse of [`fmep_to_mean_torque`]: `fmep = 4π T̄ / V_d` [Pa]; T̄ [N m], V_d [m³].
+/// Inverse of [`fmep_to_mean_torque`]: `fmep = 4π T̄ / V_d` [Pa]; T̄ [N m], V_d [m³]
+/// (definition of mean effective pressure).
 pub fn mean_torque_to_fmep<S: Scalar>(torque_nm: S, v_d_total_m3: f64) -> S {
     torque_nm * (CYCLE_RAD / v_d_total_m3.max(1e-12))
 }

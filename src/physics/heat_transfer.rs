@@ -49,7 +49,8 @@ pub enum GasViscosity {
 }
 
 impl GasViscosity {
-    /// Gas dynamic viscosity μ [Pa s] at T [K] and equivalence ratio φ [-].
+    /// Gas dynamic viscosity μ [Pa s] at T [K] and equivalence ratio φ [-], by
+    /// [`viscosity_heywood`] or [`viscosity_sutherland`] (physics.md §6.1).
     pub fn viscosity<S: Scalar>(self, t_k: S, phi: S) -> S {
         match self {
             GasViscosity::Heywood => viscosity_heywood(t_k, phi),
@@ -163,8 +164,9 @@ impl Annand {
     }
 
     /// Radiation constant `c = c_other + (c_comb − c_other) w` [W/(m² K⁴)] for a
-    /// combustion weight `w` (1 while burning, 0 otherwise; clamped to [0, 1]). The
-    /// engine may pass a smooth weight (e.g. a smoothstep of the burn rate) to avoid a
+    /// combustion weight `w` (1 while burning, 0 otherwise; clamped to [0, 1]) [-]: Annand's
+    /// c during combustion only (physics.md §6.1); the linear blend is the project's, so
+    /// the engine may pass a smooth weight (e.g. a smoothstep of the burn rate) to avoid a
     /// jump in the heat flux at start/end of combustion.
     pub fn radiation_constant<S: Scalar>(&self, combustion_weight: S) -> S {
         let w = soft_clamp(combustion_weight, 0.0, 1.0, 0.0);
@@ -265,7 +267,8 @@ impl Woschni {
         (v / v_r_m3).powf(-self.motored_n) * p_r_pa
     }
 
-    /// (C1, C2) of a phase [-], [m/(s K)].
+    /// (C1, C2) of a phase [-], [m/(s K)] (Woschni 1967; physics.md §6.2; swirl terms
+    /// included).
     pub fn constants(&self, phase: WoschniPhase) -> (f64, f64) {
         match phase {
             WoschniPhase::GasExchange => (self.c1_gas_exchange + self.c1_swirl_gas_exchange * self.swirl_ratio, 0.0),
@@ -278,8 +281,8 @@ impl Woschni {
         }
     }
 
-    /// Characteristic gas velocity `w = C1 S̄p + C2 V_d T_r/(p_r V_r) (p − p_mot)` [m/s];
-    /// p, p_mot [Pa], S̄p [m/s].
+    /// Characteristic gas velocity `w = C1 S̄p + C2 V_d T_r/(p_r V_r) (p − p_mot)` [m/s]
+    /// (Woschni 1967; physics.md §6.2); p, p_mot [Pa], S̄p [m/s], reference state `r` in SI.
     pub fn velocity<S: Scalar>(
         &self,
         phase: WoschniPhase,
@@ -295,8 +298,9 @@ impl Woschni {
         soft_floor(w, 0.1, 0.05)
     }
 
-    /// Heat-transfer coefficient `h = 3.26 B^−0.2 p[kPa]^0.8 T^−0.55 w^0.8` [W/(m² K)];
-    /// bore [m], p [Pa] (converted to kPa), T [K], w from [`Self::velocity`].
+    /// Heat-transfer coefficient `h = 3.26 B^−0.2 p[kPa]^0.8 T^−0.55 w^0.8` [W/(m² K)]
+    /// (Woschni 1967; physics.md §6.2); bore [m], p [Pa] (converted to kPa), T [K], w from
+    /// [`Self::velocity`].
     #[allow(clippy::too_many_arguments)]
     pub fn h<S: Scalar>(
         &self,
@@ -316,7 +320,9 @@ impl Woschni {
 
     /// Prechamber variant: the gas velocity is `max(w, |u_th|)` (smooth, 0.1 m/s) with
     /// w from [`Self::velocity`] and u_th the throat velocity [m/s], and the length is
-    /// the prechamber equivalent diameter `d_pc` [m] (physics.md §6.1 practice [F]).
+    /// the prechamber equivalent diameter `d_pc` [m]; otherwise as [`Self::h`] [W/(m² K)].
+    /// This carries over to Woschni the prechamber practice physics.md §6.1 gives for
+    /// Annand [F]; the project's construction, not a published Woschni variant.
     #[allow(clippy::too_many_arguments)]
     pub fn h_prechamber<S: Scalar>(
         &self,
@@ -415,8 +421,9 @@ impl WallParams {
         (0.5 * self.density_kg_m3 * self.specific_heat_j_kg_k * self.area_m2 * self.thickness_m).max(1e-9)
     }
 
-    /// Steady node temperatures for a constant gas-side heat flow `q_gas_w` [W]:
-    /// series resistances, `T_wc = T_cool + Q/(h_c A)`, `T_wg = T_wc + Q Δx/(k A)` [K].
+    /// Steady node temperatures (T_wg, T_wc) [K] for a constant gas-side heat flow
+    /// `q_gas_w` [W] and coolant temperature `t_cool` [K]: series resistances (physics.md
+    /// §6.3), `T_wc = T_cool + Q/(h_c A)`, `T_wg = T_wc + Q Δx/(k A)`.
     pub fn steady_temperatures(&self, q_gas_w: f64, t_cool: f64) -> (f64, f64) {
         let t_wc = t_cool + q_gas_w / self.coolant_conductance().max(1e-12);
         let t_wg = t_wc + q_gas_w / self.conduction_conductance().max(1e-12);

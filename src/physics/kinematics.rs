@@ -30,16 +30,17 @@ pub struct Slider<S> {
 }
 
 impl CrankGeometry {
-    /// From bore, stroke, rod [m] and compression ratio: V_c = V_d/(CR − 1).
+    /// From bore, stroke, rod [m] and compression ratio CR [-]: V_c = V_d/(CR − 1) [m³]
+    /// (definition of CR, CR = (V_d + V_c)/V_c).
     pub fn new(bore: f64, stroke: f64, conrod: f64, compression_ratio: f64) -> Self {
         let vd = std::f64::consts::PI / 4.0 * bore * bore * stroke;
         Self { bore, stroke, conrod, v_clearance: vd / (compression_ratio - 1.0) }
     }
-    /// Piston area A_p = πB²/4 [m²].
+    /// Piston area A_p = πB²/4 [m²] (definition).
     pub fn piston_area(&self) -> f64 {
         std::f64::consts::PI / 4.0 * self.bore * self.bore
     }
-    /// Swept volume V_d = A_p S [m³].
+    /// Swept volume V_d = A_p S [m³] (definition).
     pub fn swept_volume(&self) -> f64 {
         self.piston_area() * self.stroke
     }
@@ -51,14 +52,15 @@ impl CrankGeometry {
         let s = theta.sin();
         (-theta.cos() + 1.0) * r + (-(-(s * s) * (lam * lam) + 1.0).sqrt() + 1.0) * self.conrod
     }
-    /// dx/dθ = r sinθ [1 + λ cosθ / sqrt(1 − λ² sin²θ)] [m/rad].
+    /// dx/dθ = r sinθ [1 + λ cosθ / sqrt(1 − λ² sin²θ)] [m/rad], θ [rad] (physics.md §4).
     pub fn dx_dtheta<S: Scalar>(&self, theta: S) -> S {
         let r = 0.5 * self.stroke;
         let lam = r / self.conrod;
         let (s, c) = theta.sin_cos();
         s * r * (c * lam / (-(s * s) * (lam * lam) + 1.0).sqrt() + 1.0)
     }
-    /// d²x/dθ² = r [cosθ + (λ cos2θ + λ³ sin⁴θ)/(1 − λ² sin²θ)^(3/2)] [m/rad²] (exact).
+    /// d²x/dθ² = r [cosθ + (λ cos2θ + λ³ sin⁴θ)/(1 − λ² sin²θ)^(3/2)] [m/rad²] (exact),
+    /// θ [rad] (physics.md §4).
     pub fn d2x_dtheta2<S: Scalar>(&self, theta: S) -> S {
         let r = 0.5 * self.stroke;
         let lam = r / self.conrod;
@@ -87,7 +89,7 @@ impl CrankGeometry {
             d2x: (c + (c2 * lam + s2 * s2 * lam.powi(3)) / (q * sq)) * r,
         }
     }
-    /// Cylinder volume V(θ) = V_c + A_p x(θ) [m³].
+    /// Cylinder volume V(θ) = V_c + A_p x(θ) [m³], θ [rad] (physics.md §4).
     pub fn volume<S: Scalar>(&self, theta: S) -> S {
         self.volume_at_displacement(self.displacement(theta))
     }
@@ -96,7 +98,7 @@ impl CrankGeometry {
     pub fn volume_at_displacement<S: Scalar>(&self, x: S) -> S {
         x * self.piston_area() + self.v_clearance
     }
-    /// dV/dθ = A_p dx/dθ [m³/rad].
+    /// dV/dθ = A_p dx/dθ [m³/rad], θ [rad] (physics.md §4).
     pub fn dv_dtheta<S: Scalar>(&self, theta: S) -> S {
         self.dx_dtheta(theta) * self.piston_area()
     }

@@ -27,6 +27,8 @@ pub const PR_LINEAR: f64 = 0.995;
 /// unchoked: `p0/sqrt(R T0) · pr^(1/γ) · sqrt(2γ/(γ−1) · (1 − pr^((γ−1)/γ)))`,
 /// choked (pr ≤ (2/(γ+1))^(γ/(γ−1))): `p0/sqrt(R T0) · sqrt(γ) (2/(γ+1))^((γ+1)/(2(γ−1)))`,
 /// and for pr > [`PR_LINEAR`] the unchoked value at PR_LINEAR scaled by (1 − pr)/(1 − PR_LINEAR).
+/// pr = p_down/p0, `p_down` [Pa], donor state in SI (Heywood 1988 App. C eqs. C.8–C.9;
+/// physics.md §3.1, linear branch §3.3 option 3).
 pub fn mass_flux_forward<S: Scalar>(up: &Donor<S>, p_down: S) -> S {
     let g = up.gamma;
     let pr = p_down / up.p;
@@ -53,8 +55,9 @@ pub fn mass_flux_forward<S: Scalar>(up: &Donor<S>, p_down: S) -> S {
 }
 
 /// Signed mass flow from side `a` to side `b` through effective area `cda` = C_d·A [m²]
-/// [kg/s]: positive from a to b. The donor is the higher-pressure side (reverse flow).
-/// Returns the flow and whether `a` was the donor.
+/// [kg/s]: positive from a to b. The donor is the higher-pressure side (reverse flow):
+/// `ṁ = sign(p_a − p_b) · C_d A · Φ(donor, p_downstream)`, Φ = [`mass_flux_forward`]
+/// (physics.md §3.1). Returns the flow and whether `a` was the donor.
 pub fn orifice_flow<S: Scalar>(cda: S, a: &Donor<S>, b: &Donor<S>) -> (S, bool) {
     if a.p.re() >= b.p.re() {
         (cda * mass_flux_forward(a, b.p), true)

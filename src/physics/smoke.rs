@@ -49,7 +49,7 @@ pub fn bosch_smoke_number<S: Scalar>(afr: S, params: &SmokeParams) -> S {
 }
 
 /// AVL 415 soot concentration `C [mg/m³] = (4.95/0.405) FSN exp(0.38 FSN)`, returned in
-/// kg/m³ (physics.md §11 [L]); FSN ≈ BSN for FSN < ~8. FSN is floored at 0.
+/// kg/m³ (physics.md §11 [L]); FSN [-] ≈ BSN for FSN < ~8. FSN is floored at 0.
 pub fn soot_concentration_kg_m3<S: Scalar>(fsn: S) -> S {
     let f = soft_floor(fsn, 0.0, 0.0);
     f * (f * 0.38).exp() * (4.95 / 0.405 * 1e-6)

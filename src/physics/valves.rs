@@ -20,6 +20,7 @@ pub struct ValveGeometry {
 impl ValveGeometry {
     /// Harmonic lift L(ξ) = L_max sin²(πξ), ξ = (θ − θ_open)/duration ∈ [0, 1], zero outside [m].
     /// Zero slope at opening and closing (no cam data exist for the MWM; physics.md §3.2).
+    /// `since_open` θ − θ_open [rad of crank angle].
     pub fn lift<S: Scalar>(&self, since_open: S) -> S {
         let xi = since_open / self.duration;
         if xi.re() <= 0.0 || xi.re() >= 1.0 {
@@ -29,7 +30,10 @@ impl ValveGeometry {
         s * s * self.max_lift
     }
     /// Effective flow area C_d·n·π D L (curtain area) [m²], limited by the port area
-    /// πD²/4 per valve, which the curtain reaches at L = D/4.
+    /// πD²/4 per valve, which the curtain reaches at L = D/4; `since_open` [rad of crank
+    /// angle]. Curtain reference area and port limit: physics.md §3.2 (the port limit here
+    /// takes the head diameter D and no stem instead of (π/4)(D_p² − D_s²); the blend of
+    /// the two areas is a smooth minimum, numerical regularisation, not physics).
     pub fn effective_area<S: Scalar>(&self, since_open: S) -> S {
         let l = self.lift(since_open);
         let curtain = l * (std::f64::consts::PI * self.diameter);

@@ -350,8 +350,9 @@ impl Turbine {
         self.map.n_entries
     }
 
-    /// Efficiency from the blade speed ratio table (PCHIP, last value held beyond the table,
-    /// counted), × scale.eta, clamped to [0, 1].
+    /// Total-to-static efficiency η(BSR) [-] from the map's blade speed ratio table (PCHIP,
+    /// last value held beyond the table, counted), × scale.eta, clamped to [0, 1]; BSR [-]
+    /// (efficiency against blade speed ratio, physics.md §9.3).
     pub(super) fn eta_from_bsr<S: Scalar>(&self, bsr: S, counter: &ExtrapCounter) -> S {
         if bsr.re() > self.bsr_table_max {
             bump(&counter.turbine_bsr_above_table);
