@@ -15,7 +15,7 @@ use crate::physics::heat_transfer::{WoschniPhase, WoschniReference, wall_node_ra
 use crate::physics::kinematics::CrankGeometry;
 use crate::physics::{interp1, smooth_sign, soft_clamp};
 use crate::scalar::{Scalar, c, reg_root};
-use crate::turbo::ExtrapCounter;
+use crate::turbo::{ExtrapCounter, compressor_outlet_temperature};
 use crate::units::{bar, rpm_to_rad_s};
 
 use std::f64::consts::PI;
@@ -136,9 +136,11 @@ impl Engine {
     }
 
     /// Compressor flow from the map at shaft speed ω_tc [rad/s] and pressure ratio `pr`,
-    /// inlet p1 [Pa], T1 [K]: ṁ = ṁ_corr (p1/p_ref)/sqrt(T1/T_ref),
-    /// T02 = T1 (1 + (PR^((γ−1)/γ) − 1)/η) (physics.md §9.1–9.2); `pr` [-], ṁ [kg/s], T02
-    /// \[K\]. η is softly floored at 0.3, γ is that of air at T1.
+    /// inlet p1 [Pa], T1 [K]: ṁ = ṁ_corr (p1/p_ref)/sqrt(T1/T_ref), and the outlet
+    /// temperature of [`compressor_outlet_temperature`] (physics.md §9.1–9.2: T02 = T1 (1 +
+    /// (PR^((γ−1)/γ) − 1)/η) for PR ≥ 1, the expansion form below); `pr` [-], ṁ [kg/s], T02
+    /// \[K\]. η is softly floored at 0.3 (off-map extrapolation would otherwise heat the
+    /// charge without bound), γ is that of air at T1.
     pub fn compressor_flow<S: Scalar>(
         &self,
         omega_tc: S,
@@ -154,8 +156,7 @@ impl Engine {
         let mdot = pt.mdot_corr * (p1 / comp.p_ref() / theta.sqrt());
         let gamma = self.gas.gamma(c::<S>(t1), S::zero());
         let eta = crate::physics::soft_floor(pt.eta, 0.3, 0.05);
-        let psi = pr.powd((gamma - 1.0) / gamma) - 1.0;
-        let t02 = (psi / eta + 1.0) * t1;
+        let t02 = compressor_outlet_temperature(c::<S>(t1), pr, eta, gamma);
         CompressorFlow { mdot, t02 }
     }
 

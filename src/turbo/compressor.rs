@@ -684,7 +684,7 @@ pub fn compressor_outlet_temperature<S: Scalar>(t01: S, pr: S, eta: S, gamma: S)
     let gamma = floor_re(gamma, 1.0 + 1e-6);
     let k = (gamma - 1.0) / gamma;
     let pr = floor_re(pr, 1e-9);
-    let x = (pr.ln() * k).exp() - 1.0;
+    let x = pr.powd(k) - 1.0;
     if pr.re() >= 1.0 { t01 * (x / eta + 1.0) } else { t01 * (x * eta + 1.0) }
 }
 

@@ -531,6 +531,20 @@ fn compressor_thermodynamics_helpers() {
     assert!((compressor_outlet_temperature(300.0_f64, 1.0, 0.7, 1.4) - 300.0).abs() < 1e-12);
     let t_low = compressor_outlet_temperature(300.0_f64, 0.9, 0.7, 1.4);
     assert!(t_low < 300.0 && t_low > 300.0 * 0.3);
+    // Second law on both sides of PR = 1: the outlet is never colder than the isentropic
+    // T01 PR^((γ−1)/γ) (an expansion through the wheel with η < 1 recovers less than the
+    // isentropic drop; the compression form T01 (1 + ψ/η) would fall below it for PR < 1).
+    for pr in [0.5, 0.8, 0.95, 0.999, 1.0, 1.2, 2.5] {
+        for eta in [0.3, 0.7, 1.0] {
+            let t = compressor_outlet_temperature(300.0_f64, pr, eta, 1.4);
+            let t_s = 300.0 * pr.powf(0.4 / 1.4);
+            assert!(t >= t_s - 1e-9, "PR {pr}, η {eta}: {t} below isentropic {t_s}");
+            let wrong = 300.0 * (1.0 + (pr.powf(0.4 / 1.4) - 1.0) / eta);
+            if pr < 1.0 && eta < 1.0 {
+                assert!(wrong < t_s, "the compression form would break the second law here");
+            }
+        }
+    }
     assert!((compressor_power(0.35_f64, 1005.0, 300.0, 380.0) - 0.35 * 1005.0 * 80.0).abs() < 1e-9);
     let c = comp();
     let n = c.corrected_speed_rpm(rpm(44_000.0), 310.0);
