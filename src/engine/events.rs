@@ -8,8 +8,9 @@
 //! `θ − θ_next` and `I_k − 1` ([`Modes::event_function`]), which has exactly one zero per
 //! event and cannot re-fire after a reset (diffsol-notes §3.4).
 
-use super::build::Engine;
+use super::build::{CombustionModel, Engine};
 use super::layout::{cyl, gov};
+use crate::physics::combustion::WiebeShape;
 use std::f64::consts::PI;
 
 /// Kinds of crank-angle event.
@@ -72,6 +73,13 @@ pub struct CylModes {
     pub ign_active: bool,
     /// Burning: from ignition (the delay integral reaching 1, an event) to the next SOI.
     pub burning: bool,
+    /// Crank angle of this cycle's SOI [rad] (NaN before the first).
+    pub soi_at: f64,
+    /// Watson double-Wiebe shape of this cycle's burn, fixed at its ignition from the
+    /// measured delay and the trapped φ (Watson et al. 1980: the constants are functions
+    /// of the ignition delay and the equivalence ratio); None before ignition and with
+    /// Whitehouse–Way combustion.
+    pub wiebe: Option<WiebeShape<f64>>,
     /// Main-chamber (p [Pa], T [K], V [m³]) at the last IVC: Woschni's reference state.
     pub ivc_ref: Option<[f64; 3]>,
     /// Next absolute crank angle of each event kind [rad], indexed by `EventKind as usize`.
@@ -149,6 +157,8 @@ impl Modes {
                 inj_at_soi: 0.0,
                 ign_active: false,
                 burning: false,
+                soi_at: f64::NAN,
+                wiebe: None,
                 ivc_ref: None,
                 next,
             });
@@ -180,6 +190,8 @@ impl Modes {
             c.inj_rate_per_rad = 1e-6;
             c.ign_active = true;
             c.burning = true;
+            // Any shape: the probe needs the burn rate's couplings, not its values.
+            c.wiebe = Some(WiebeShape { beta: 0.5, k1: 2.0, k2: 5000.0, k3: 14.0, k4: 0.9 });
         }
         self.hold_speed = false;
         self.hold_rack = false;
@@ -276,8 +288,12 @@ impl Modes {
     pub fn fire(&mut self, engine: &Engine, c: usize, kind: EventKind, theta: f64, y: &mut [f64]) -> Option<f64> {
         if kind == EventKind::Ign {
             // The delay integral stops (it keeps its value, 1); burning starts.
-            self.cyl[c].ign_active = false;
-            self.cyl[c].burning = true;
+            let m = &mut self.cyl[c];
+            m.ign_active = false;
+            m.burning = true;
+            if engine.combustion == CombustionModel::Watson {
+                m.wiebe = Some(engine.watson_shape_at_ignition(c, y, theta - m.soi_at, m.fuel_cycle));
+            }
             return None;
         }
         let ph = engine.phase[c];
@@ -324,6 +340,8 @@ impl Modes {
                 m.inj_at_soi = y[o + cyl::F_INJ];
                 m.ign_active = fuel > 0.0;
                 m.burning = false;
+                m.soi_at = theta;
+                m.wiebe = None;
                 y[o + cyl::IGN] = 0.0;
                 m.next[EventKind::Eoi.index()] = theta + dur;
                 // Next SOI with the advance at the present speed.

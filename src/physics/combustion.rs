@@ -284,7 +284,7 @@ impl WhitehouseWay {
 }
 
 /// Shape constants of one Watson double-Wiebe burn (computed at ignition).
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct WiebeShape<S> {
     /// Premixed fraction β [-], in [0, 1].
     pub beta: S,
@@ -296,6 +296,19 @@ pub struct WiebeShape<S> {
     pub k3: S,
     /// Diffusion exponent K4 [-].
     pub k4: S,
+}
+
+impl WiebeShape<f64> {
+    /// The same constants in the scalar type `S` (constants: zero derivatives).
+    pub fn to_scalar<S: Scalar>(&self) -> WiebeShape<S> {
+        WiebeShape {
+            beta: S::from(self.beta),
+            k1: S::from(self.k1),
+            k2: S::from(self.k2),
+            k3: S::from(self.k3),
+            k4: S::from(self.k4),
+        }
+    }
 }
 
 /// Watson, Pilley & Marzouk (1980, SAE 800029; Heywood 1988 §14.4.3; physics.md §5.2)
