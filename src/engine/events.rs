@@ -73,7 +73,9 @@ pub struct CylModes {
     pub ign_active: bool,
     /// Burning: from ignition (the delay integral reaching 1, an event) to the next SOI.
     pub burning: bool,
-    /// Crank angle of this cycle's SOI [rad] (NaN before the first).
+    /// Crank angle of this cycle's SOI [rad] (0 before the first; ignition, which reads it,
+    /// only follows an SOI). Not NaN: the modes are compared with `==` (the Jacobian cache's
+    /// key), and a NaN would make every comparison fail.
     pub soi_at: f64,
     /// Watson double-Wiebe shape of this cycle's burn, fixed at its ignition from the
     /// measured delay and the trapped φ (Watson et al. 1980: the constants are functions
@@ -157,7 +159,7 @@ impl Modes {
                 inj_at_soi: 0.0,
                 ign_active: false,
                 burning: false,
-                soi_at: f64::NAN,
+                soi_at: 0.0,
                 wiebe: None,
                 ivc_ref: None,
                 next,
@@ -361,6 +363,28 @@ impl Modes {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The Jacobian cache keys its products on `Modes == Modes`: a mode value that is not
+    /// equal to itself (a NaN) would make every key differ and re-evaluate the whole
+    /// Jacobian for each of diffsol's colour products (it did, for a NaN "no SOI yet":
+    /// +8.6 % instructions on 1 s of the default transient).
+    #[test]
+    fn modes_equal_their_copies_in_every_phase() {
+        use crate::config::{DEFAULT_MODEL_JSON, DEFAULT_SCENARIO_JSON, model_from_str, scenario_from_str};
+        let model = model_from_str(DEFAULT_MODEL_JSON, "embedded").unwrap();
+        let scenario = scenario_from_str(DEFAULT_SCENARIO_JSON, "embedded").unwrap();
+        let sim = crate::sim::Simulation::new(&model, &scenario, None).unwrap();
+        let e = &sim.engine;
+        let mut y = sim.initial_guess();
+        let mut m = Modes::new(e, 0.0);
+        assert_eq!(m, m.clone(), "fresh modes");
+        for kind in [EventKind::Ivo, EventKind::Evo, EventKind::Soi, EventKind::Ign, EventKind::Eoi, EventKind::Ivc] {
+            m.fire(e, 0, kind, 1.0, &mut y);
+            assert_eq!(m, m.clone(), "after {kind:?}");
+        }
+        m.all_on();
+        assert_eq!(m, m.clone(), "sparsity-probe modes");
+    }
 
     #[test]
     fn ignition_is_one_zero_of_the_event_function_per_injection() {
