@@ -357,3 +357,132 @@ impl Engine {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::turbo::compressor_outlet_temperature;
+
+    fn engine() -> Engine {
+        Engine::embedded_for_tests()
+    }
+
+    /// A gas volume of `v` [m³] holding air at p [Pa] and T [K].
+    fn air(e: &Engine, p: f64, t: f64, v: f64) -> Gas<f64> {
+        let m = p * v / (e.gas.r_gas(0.0) * t);
+        e.gas_state(&[m, 0.0, m * e.gas.u_sensible(t, 0.0)], v)
+    }
+
+    #[test]
+    fn fuel_per_stroke_is_bilinear_in_the_pump_map_and_held_at_its_edges() {
+        let e = engine();
+        let (r, w, f) = (&e.pump_rack, &e.pump_omega, &e.pump_fuel);
+        assert!(r.len() >= 2 && w.len() >= 2);
+        // At the nodes: the table.
+        for (i, &ri) in r.iter().enumerate() {
+            for (j, &wj) in w.iter().enumerate() {
+                assert!((e.fuel_per_stroke(ri, wj) - f[i][j]).abs() < 1e-15, "node ({i}, {j})");
+            }
+        }
+        // Between four nodes: the bilinear mean at the cell centre.
+        let (rm, wm) = (0.5 * (r[0] + r[1]), 0.5 * (w[0] + w[1]));
+        let mean = 0.25 * (f[0][0] + f[0][1] + f[1][0] + f[1][1]);
+        assert!((e.fuel_per_stroke(rm, wm) - mean).abs() < 1e-15);
+        // Outside: held at the edge; never negative.
+        let (r_hi, w_hi) = (*r.last().unwrap(), *w.last().unwrap());
+        assert_eq!(e.fuel_per_stroke(r_hi + 0.5, w_hi + 100.0), e.fuel_per_stroke(r_hi, w_hi));
+        assert!(e.fuel_per_stroke(-1.0, w[0]) >= 0.0);
+        // More rack never gives less fuel (the pump's rack characteristic).
+        for &wj in w {
+            let mut last = 0.0;
+            for k in 0..=100 {
+                let q = e.fuel_per_stroke(r[0] + (r_hi - r[0]) * k as f64 / 100.0, wj);
+                assert!(q >= last - 1e-18, "rack characteristic falls at ω {wj}");
+                last = q;
+            }
+        }
+    }
+
+    #[test]
+    fn injection_duration_is_proportional_to_the_fuel_above_its_floor() {
+        let e = engine();
+        assert!((e.injection_duration(e.inj_fuel_ref) - e.inj_dur_ref).abs() < 1e-15);
+        let big = 1.5 * e.inj_fuel_ref;
+        assert!((e.injection_duration(big) - 1.5 * e.inj_dur_ref).abs() < 1e-12);
+        assert_eq!(e.injection_duration(0.0), e.inj_dur_min);
+        assert!(e.inj_dur_min < e.inj_dur_ref);
+    }
+
+    #[test]
+    fn soi_is_the_static_timing_at_the_reference_speed_and_advances_linearly() {
+        let e = engine();
+        assert!((e.soi_local(e.soi_ref_omega) + e.soi_btdc).abs() < 1e-15);
+        let dw = 20.0;
+        let slope = (e.soi_local(e.soi_ref_omega + dw) - e.soi_local(e.soi_ref_omega)) / dw;
+        assert!((slope + e.soi_advance).abs() < 1e-12, "{slope}");
+    }
+
+    #[test]
+    fn aftercooler_flow_is_quadratic_in_the_pressure_drop_and_reverses_with_it() {
+        let e = engine();
+        let (v_cac, v_im) = (e.v_cac, e.v_im);
+        let flow = |dp: f64| {
+            let (hot, im) = (air(&e, 1.5e5 + dp, 360.0, v_cac), air(&e, 1.5e5, 320.0, v_im));
+            (e.aftercooler_flow(&hot, &im), hot.rho, im.rho)
+        };
+        // Far above the δ = 50 Pa regularisation: ṁ = C sqrt(ρ_hot Δp), to regRoot's
+        // relative deviation (δ/Δp)²/4 = 1.6e-4 at 2 kPa.
+        let dev = 1.01 * (50.0_f64 / 2000.0).powi(2) / 4.0;
+        let ((m1, donor), rho1, _) = flow(2000.0);
+        assert!(donor && m1 > 0.0);
+        assert!((m1 / (e.ac.flow_const * (rho1 * 2000.0).sqrt()) - 1.0).abs() < dev, "{m1}");
+        // Reversed: the intake manifold is the donor, the flow negative, with its density.
+        let ((m2, donor2), _, rho_im) = flow(-2000.0);
+        assert!(!donor2 && m2 < 0.0);
+        assert!((-m2 / (e.ac.flow_const * (rho_im * 2000.0).sqrt()) - 1.0).abs() < dev, "{m2}");
+        // Continuous and finite through Δp = 0.
+        let ((m0, _), _, _) = flow(0.0);
+        assert_eq!(m0, 0.0);
+        let ((m_small, _), _, _) = flow(1.0);
+        assert!(m_small > 0.0 && m_small < m1 * 0.1);
+    }
+
+    #[test]
+    fn aftercooler_effectiveness_is_linear_in_the_flow_and_stays_in_0_1() {
+        let e = engine();
+        let ac = &e.ac;
+        let eff = |m: f64| e.aftercooler_effectiveness(m);
+        assert!((eff(0.0) - ac.eff_low).abs() < 1e-12);
+        assert!((eff(ac.mdot_ref) - ac.eff_ref).abs() < 1e-12);
+        assert!((eff(0.5 * ac.mdot_ref) - 0.5 * (ac.eff_low + ac.eff_ref)).abs() < 1e-12);
+        for m in [-10.0, -1.0, 5.0 * ac.mdot_ref, 1e3] {
+            let v = eff(m);
+            assert!((0.0..=1.0).contains(&v), "ε({m}) = {v}");
+        }
+    }
+
+    /// The compressor's corrected-flow similarity: at the same corrected speed and pressure
+    /// ratio the mass flow scales as p1/sqrt(T1), and the outlet temperature is the turbo
+    /// module's law at the map's efficiency (floored at 0.3).
+    #[test]
+    fn compressor_flow_follows_the_corrected_flow_similarity() {
+        let e = engine();
+        let counter = ExtrapCounter::default();
+        let (p_ref, t_ref) = (e.compressor.p_ref(), e.compressor.t_ref());
+        let w = 40_000.0 * std::f64::consts::PI / 30.0;
+        let pr = 1.6;
+        let base = e.compressor_flow(w, pr, p_ref, t_ref, &counter);
+        assert!(base.mdot > 0.0);
+        // Same corrected speed at a hotter, lower-pressure inlet: ω ∝ sqrt(T1).
+        let (p1, t1) = (0.9 * p_ref, 1.1 * t_ref);
+        let hot = e.compressor_flow(w * (t1 / t_ref).sqrt(), pr, p1, t1, &counter);
+        let expect = base.mdot * (p1 / p_ref) / (t1 / t_ref).sqrt();
+        assert!((hot.mdot - expect).abs() < 1e-9 * expect, "{} vs {expect}", hot.mdot);
+        let pt = e.compressor.compressor_point(e.compressor_corrected_speed(w, t_ref), pr, &counter);
+        let gamma = e.gas.gamma(t_ref, 0.0);
+        let eta = crate::physics::soft_floor(pt.eta, 0.3, 0.05);
+        assert_eq!(base.t02, compressor_outlet_temperature(t_ref, pr, eta, gamma));
+        // Compression heats the charge above the isentropic outlet temperature.
+        assert!(base.t02 > t_ref * pr.powf((gamma - 1.0) / gamma));
+    }
+}
