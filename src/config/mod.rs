@@ -29,6 +29,12 @@ pub fn default_model() -> ModelConfig {
     model_from_str(DEFAULT_MODEL_JSON, "(embedded) models/mwm_tbrhs518s.json").expect("the embedded model is valid")
 }
 
+/// The embedded default scenario, parsed (the 10→75 % load step the default job runs).
+pub fn default_scenario() -> ScenarioConfig {
+    scenario_from_str(DEFAULT_SCENARIO_JSON, "(embedded) scenarios/load_10_75_1180rpm.json")
+        .expect("the embedded scenario is valid")
+}
+
 /// Parse JSON text into `T`, giving the JSON path of the first syntax or type error.
 pub fn parse_json<T: DeserializeOwned>(text: &str, file: &str) -> Result<T, ConfigError> {
     let de = &mut serde_json::Deserializer::from_str(text);

@@ -327,8 +327,7 @@ impl Engine {
     /// The embedded default model (MWM TbRHS 518S), built: the engine of the unit tests.
     #[cfg(test)]
     pub(crate) fn embedded_for_tests() -> Self {
-        let m = crate::config::model_from_str(crate::config::DEFAULT_MODEL_JSON, "embedded").unwrap();
-        Self::build(&m, None).unwrap()
+        Self::build(&crate::config::default_model(), None).unwrap()
     }
 
     /// Build from a validated model. `model_dir` is the folder of the model file (maps are

@@ -146,7 +146,7 @@ impl Engine {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::config::{DEFAULT_MODEL_JSON, DEFAULT_SCENARIO_JSON, model_from_str, scenario_from_str};
+    use crate::config::{default_model, default_scenario};
     use crate::engine::events::{EventKind, Modes};
     use crate::engine::layout::{crank, vol};
     use crate::physics::combustion::burned_fraction;
@@ -158,10 +158,9 @@ mod tests {
     /// burned fraction of that shape.
     #[test]
     fn watson_shape_is_fixed_at_ignition_and_its_rate_integrates_to_the_burned_fraction() {
-        let mut model = model_from_str(DEFAULT_MODEL_JSON, "embedded").unwrap();
+        let mut model = default_model();
         model.combustion.model = "watson".into();
-        let scenario = scenario_from_str(DEFAULT_SCENARIO_JSON, "embedded").unwrap();
-        let sim = crate::sim::Simulation::new(&model, &scenario, None).unwrap();
+        let sim = crate::sim::Simulation::new(&model, &default_scenario(), None).unwrap();
         let e = &sim.engine;
         let mut y = sim.initial_guess();
         let th0 = y[e.layout.crank];

@@ -370,10 +370,8 @@ mod tests {
     /// +8.6 % instructions on 1 s of the default transient).
     #[test]
     fn modes_equal_their_copies_in_every_phase() {
-        use crate::config::{DEFAULT_MODEL_JSON, DEFAULT_SCENARIO_JSON, model_from_str, scenario_from_str};
-        let model = model_from_str(DEFAULT_MODEL_JSON, "embedded").unwrap();
-        let scenario = scenario_from_str(DEFAULT_SCENARIO_JSON, "embedded").unwrap();
-        let sim = crate::sim::Simulation::new(&model, &scenario, None).unwrap();
+        use crate::config::{default_model, default_scenario};
+        let sim = crate::sim::Simulation::new(&default_model(), &default_scenario(), None).unwrap();
         let e = &sim.engine;
         let mut y = sim.initial_guess();
         let mut m = Modes::new(e, 0.0);

@@ -466,12 +466,14 @@ pub fn tolerance_study(
     let floor = if best.is_finite() { best / 10.0 } else { 0.0 };
     let mut props = serde_json::Map::new();
     for &m in methods {
-        let by_channel = monotone_by_channel(&table, m);
-        let entry = if m == Method::Rk4Fixed {
-            serde_json::json!({ "monotone": monotone(&table, m, 10.0 * floor), "monotone_by_channel": by_channel })
-        } else {
-            serde_json::json!({ "slope_log_err_vs_log_rtol": proportionality(&table, m, 10.0 * floor), "monotone": monotone(&table, m, 10.0 * floor), "monotone_by_channel": by_channel })
-        };
+        let mut entry = serde_json::json!({
+            "monotone": monotone(&table, m, 10.0 * floor),
+            "monotone_by_channel": monotone_by_channel(&table, m),
+        });
+        // A slope against rtol only for the adaptive methods (RK4 has a step, not an rtol).
+        if m != Method::Rk4Fixed {
+            entry["slope_log_err_vs_log_rtol"] = serde_json::json!(proportionality(&table, m, 10.0 * floor));
+        }
         props.insert(m.name().into(), entry);
     }
     let (matched_text, matched_json) = matched_summary(&table);

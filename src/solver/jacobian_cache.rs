@@ -317,10 +317,8 @@ mod tests {
     /// and after the key changes.
     #[test]
     fn batched_products_equal_single_dual_products() {
-        use crate::config::{DEFAULT_MODEL_JSON, DEFAULT_SCENARIO_JSON, model_from_str, scenario_from_str};
-        let model = model_from_str(DEFAULT_MODEL_JSON, "embedded").unwrap();
-        let scenario = scenario_from_str(DEFAULT_SCENARIO_JSON, "embedded").unwrap();
-        let sim = crate::sim::Simulation::new(&model, &scenario, None).unwrap();
+        use crate::config::{default_model, default_scenario};
+        let sim = crate::sim::Simulation::new(&default_model(), &default_scenario(), None).unwrap();
         let (engine, env) = (&sim.engine, &sim.env);
         let y0 = sim.initial_guess();
         let mut modes = Modes::new(engine, y0[engine.layout.crank]);
@@ -373,15 +371,15 @@ mod tests {
     #[test]
     fn split_colouring_gives_the_column_by_column_jacobian_with_fewer_colours() {
         use crate::config::model::{BlowbyCfg, TransientFrictionCfg};
-        use crate::config::{DEFAULT_MODEL_JSON, DEFAULT_SCENARIO_JSON, model_from_str, scenario_from_str};
+        use crate::config::{default_model, default_scenario};
         use crate::solver::sparsity::{greedy_colouring, probe_columns, probe_jac_v};
-        let mwm = model_from_str(DEFAULT_MODEL_JSON, "embedded").unwrap();
+        let mwm = default_model();
         let mut with_mech = mwm.clone();
         with_mech.mechanisms.transient_friction =
             Some(TransientFrictionCfg { c: 0.4, alpha_max_rad_s2: 200.0, filter_time_s: 0.1 });
         with_mech.mechanisms.blowby = Some(BlowbyCfg { area_mm2: 0.5 });
         let sixteen = crate::sim::study::derived_model(&mwm, 16);
-        let scenario = scenario_from_str(DEFAULT_SCENARIO_JSON, "embedded").unwrap();
+        let scenario = default_scenario();
         for (label, model, plain_colours) in
             [("MWM", &mwm, 26), ("MWM + mechanisms", &with_mech, 0), ("16 cylinders", &sixteen, 56)]
         {
