@@ -39,6 +39,19 @@ impl fmt::Display for ConfigError {
 
 impl std::error::Error for ConfigError {}
 
+/// A number as an error message shows it: plain where that is short (`0.35`, `-1`,
+/// `100000`), in exponent form outside 1e-4 ≤ |v| < 1e7 (`1e300`, `2.5e-7`), so that an
+/// absurd input value is echoed in a few characters rather than Rust's 300-digit `Display`.
+#[derive(Clone, Copy, Debug)]
+pub struct Num(pub f64);
+
+impl fmt::Display for Num {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let v = self.0;
+        if !v.is_finite() || v == 0.0 || (1e-4..1e7).contains(&v.abs()) { write!(f, "{v}") } else { write!(f, "{v:e}") }
+    }
+}
+
 /// Simulation failures. Solver failures carry the time, crank angle, cycle and the state
 /// component most responsible, and the run keeps the cycles finished so far.
 #[derive(Debug, thiserror::Error)]
@@ -90,4 +103,25 @@ pub enum SimError {
         #[source]
         source: std::io::Error,
     },
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn numbers_in_messages_stay_short() {
+        let show = |v: f64| Num(v).to_string();
+        assert_eq!(show(0.35), "0.35");
+        assert_eq!(show(-1.0), "-1");
+        assert_eq!(show(0.0), "0");
+        assert_eq!(show(100000.0), "100000");
+        assert_eq!(show(1e12), "1e12");
+        assert_eq!(show(1e300), "1e300");
+        assert_eq!(show(-1e300), "-1e300");
+        assert_eq!(show(1e-300), "1e-300");
+        assert_eq!(show(2.5e-7), "2.5e-7");
+        assert_eq!(show(f64::NAN), "NaN");
+        assert_eq!(show(f64::INFINITY), "inf");
+    }
 }

@@ -310,10 +310,10 @@ fn parse_method(flag: &str, name: &str) -> Result<Method, String> {
 fn set_solver(o: &mut dieselsim::solver::SolverOptions, a: &SolverArgs) -> Result<(), String> {
     o.method = parse_method("--solver", &a.solver)?;
     if !(a.rtol > 0.0 && a.rtol < 1.0) {
-        return Err(format!("--rtol: {} is out of range: expected 0 < rtol < 1", a.rtol));
+        return Err(format!("--rtol: {} is out of range: expected 0 < rtol < 1", dieselsim::error::Num(a.rtol)));
     }
     if !(a.atol > 0.0 && a.atol < 1.0) {
-        return Err(format!("--atol: {} is out of range: expected 0 < atol < 1", a.atol));
+        return Err(format!("--atol: {} is out of range: expected 0 < atol < 1", dieselsim::error::Num(a.atol)));
     }
     o.independent = match a.independent.as_str() {
         "time" => dieselsim::solver::Independent::Time,
@@ -326,7 +326,10 @@ fn set_solver(o: &mut dieselsim::solver::SolverOptions, a: &SolverArgs) -> Resul
         }
     };
     if !(a.step_deg > 0.0 && a.step_deg <= 10.0) {
-        return Err(format!("--step-deg: {} is out of range: expected 0 < step ≤ 10 °CA", a.step_deg));
+        return Err(format!(
+            "--step-deg: {} is out of range: expected 0 < step ≤ 10 °CA",
+            dieselsim::error::Num(a.step_deg)
+        ));
     }
     o.step_deg = a.step_deg;
     o.valve_events = match dieselsim::solver::ValveEvents::from_name(a.valve_events.as_str()) {
@@ -351,6 +354,24 @@ fn set_solver(o: &mut dieselsim::solver::SolverOptions, a: &SolverArgs) -> Resul
     o.rtol = a.rtol;
     o.atol = a.atol;
     Ok(())
+}
+
+/// Make sure an output folder can be written before any computation starts, so that a
+/// mistyped or read-only `--out` fails at once instead of after a long run whose results
+/// would then be lost: create the folder and write and remove a probe file in it.
+fn writable_dir(dir: &Path) -> Result<(), String> {
+    std::fs::create_dir_all(dir).map_err(|e| format!("--out {}: cannot create the folder: {e}", dir.display()))?;
+    let probe = dir.join(".dieselsim_write_probe");
+    std::fs::write(&probe, b"").map_err(|e| format!("--out {}: cannot write into the folder: {e}", dir.display()))?;
+    std::fs::remove_file(&probe).map_err(|e| format!("--out {}: cannot remove {}: {e}", dir.display(), probe.display()))
+}
+
+/// [`writable_dir`] for the folder of an output file (`--out FILE`).
+fn writable_file_dir(file: &Path) -> Result<(), String> {
+    match file.parent() {
+        Some(d) if !d.as_os_str().is_empty() => writable_dir(d),
+        _ => writable_dir(Path::new(".")),
+    }
 }
 
 /// Whether a measured-data CSV is in the pressure-only layout (first column `cycle`).
@@ -402,6 +423,9 @@ fn run(cli: Cli) -> Result<ExitCode, String> {
     });
     match command {
         Command::Run { model, scenario, solver, out, traces } => {
+            if let Some(d) = &out {
+                writable_dir(d)?;
+            }
             let (m, s, dir) = load_inputs(&model, &scenario).map_err(|e| e.to_string())?;
             let mut sim = Simulation::new(&m, &s, dir.as_deref()).map_err(|e| e.to_string())?;
             apply_solver(&mut sim, &solver)?;
@@ -475,6 +499,7 @@ fn run(cli: Cli) -> Result<ExitCode, String> {
             Ok(ExitCode::SUCCESS)
         }
         Command::Reference { model, scenario, duration_s, rtol, out } => {
+            writable_dir(&out)?;
             let (m, mut s, dir) = load_inputs(&model, &scenario).map_err(|e| e.to_string())?;
             if let Some(d) = duration_s {
                 s.duration_s = d;
@@ -487,6 +512,7 @@ fn run(cli: Cli) -> Result<ExitCode, String> {
             Ok(ExitCode::SUCCESS)
         }
         Command::Validate { model, scenarios, threads, out } => {
+            writable_dir(&out)?;
             let (m, s, dir) = load_inputs(&Some(model), &Some(scenarios.join("load_10_75_1180rpm.json")))
                 .map_err(|e| e.to_string())?;
             let md = dieselsim::sim::validate::validate(&m, &s, dir.as_deref(), &scenarios, threads, &out)
@@ -496,6 +522,7 @@ fn run(cli: Cli) -> Result<ExitCode, String> {
         }
         Command::Calibrate { model, threads, max_iter, scenarios, steady_only, out } => {
             use dieselsim::sim::calibrate;
+            writable_dir(&out)?;
             let (m, s, dir) = load_inputs(&Some(model), &None).map_err(|e| e.to_string())?;
             let pool =
                 rayon::ThreadPoolBuilder::new().num_threads(threads.max(1)).build().map_err(|e| e.to_string())?;
@@ -520,6 +547,7 @@ fn run(cli: Cli) -> Result<ExitCode, String> {
             Ok(ExitCode::SUCCESS)
         }
         Command::Study { kind, model, scenario, duration_s, methods, threads, repeats, out } => {
+            writable_dir(&out)?;
             let (m, mut s, dir) = load_inputs(&model, &scenario).map_err(|e| e.to_string())?;
             s.duration_s = duration_s;
             let sim = Simulation::new(&m, &s, dir.as_deref()).map_err(|e| e.to_string())?;
@@ -555,6 +583,7 @@ fn run(cli: Cli) -> Result<ExitCode, String> {
             Ok(ExitCode::SUCCESS)
         }
         Command::Synth { model, scenario, mechanism, param, noise, seed, ccv, solver, out } => {
+            writable_file_dir(&out)?;
             let (m, s, dir) = load_inputs(&model, &Some(scenario)).map_err(|e| e.to_string())?;
             let mechs = dieselsim::diagnose::apply::parse_mechanism_args(&mechanism, &param)?;
             let noise = match noise.as_str() {
@@ -563,7 +592,10 @@ fn run(cli: Cli) -> Result<ExitCode, String> {
                 other => return Err(format!("--noise: \"{other}\" is not an option: expected realistic or none")),
             };
             if !(0.0..=0.5).contains(&ccv) {
-                return Err(format!("--ccv: {ccv} is out of range: expected a relative σ from 0 to 0.5"));
+                return Err(format!(
+                    "--ccv: {} is out of range: expected a relative σ from 0 to 0.5",
+                    dieselsim::error::Num(ccv)
+                ));
             }
             let input = dieselsim::diagnose::ModelInput { model: m, dir };
             let opts = dieselsim::diagnose::synth::SynthOptions { noise, seed, ccv, solver: solver_options(&solver)? };
@@ -578,6 +610,7 @@ fn run(cli: Cli) -> Result<ExitCode, String> {
             Ok(ExitCode::SUCCESS)
         }
         Command::Diagnose { model, measured, validate, solver, threads, out } => {
+            writable_dir(&out)?;
             // Pressure-only data (`cycle,crank_deg,p_cyl1_bar`) go to the closed-cycle diagnosis.
             if is_pressure_only(&measured)? {
                 let model =
@@ -602,6 +635,7 @@ fn run(cli: Cli) -> Result<ExitCode, String> {
             Ok(ExitCode::SUCCESS)
         }
         Command::ImportYanmar { txt, out, first_cycle, cycles } => {
+            writable_file_dir(&out)?;
             println!("{}", dieselsim::pressure::import_cli(&txt, &out, first_cycle, cycles)?);
             Ok(ExitCode::SUCCESS)
         }
@@ -616,6 +650,9 @@ fn run(cli: Cli) -> Result<ExitCode, String> {
             Ok(ExitCode::SUCCESS)
         }
         Command::Steady { model, speed_rpm, load_pct, solver, tolerance, max_cycles, out } => {
+            if let Some(d) = &out {
+                writable_dir(d)?;
+            }
             let (m, mut s, dir) = load_inputs(&model, &None).map_err(|e| e.to_string())?;
             s.initial.speed_rpm = speed_rpm;
             s.initial.load_pct = load_pct;

@@ -153,3 +153,29 @@ fn every_shipped_scenario_and_model_is_valid() {
     }
     assert!(n >= 4, "only {n} scenarios found");
 }
+
+/// An absurd value is echoed in a few characters (`1e300`), not as Rust's 301-digit
+/// `Display` of the float, which buried the message (found by fuzzing every model field).
+#[test]
+fn absurd_values_are_echoed_short() {
+    let text = model_text().replace("\"stroke_mm\": 180.0", "\"stroke_mm\": 1e300");
+    let msg = model_error(&text);
+    assert!(msg.contains("cylinders.stroke_mm: 1e300 is out of range"), "{msg}");
+    assert!(msg.len() < 300, "{} characters: {msg}", msg.len());
+    cli_rejects(&text, "stroke_mm: 1e300");
+}
+
+/// An output folder that cannot be written is reported before the run, not after it (the
+/// default job took 5 s and its results were then lost).
+#[test]
+fn unwritable_output_folder_fails_before_the_run() {
+    let file = std::env::temp_dir().join(format!("dieselsim_not_a_folder_{}", std::process::id()));
+    std::fs::write(&file, "a file, not a folder").expect("write");
+    let out = Command::new(env!("CARGO_BIN_EXE_dieselsim")).args(["run", "--out"]).arg(&file).output().expect("runs");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success() && !stderr.contains("panicked"), "{stderr}");
+    assert!(stderr.contains("--out") && stderr.contains("cannot create the folder"), "{stderr}");
+    // The run never started: no progress, no summary (the default job prints one).
+    assert!(!String::from_utf8_lossy(&out.stdout).contains("transient:"), "the job ran first");
+    let _ = std::fs::remove_file(&file);
+}

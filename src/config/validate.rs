@@ -4,7 +4,7 @@
 use super::SCHEMA_VERSION;
 use super::model::*;
 use super::scenario::ScenarioConfig;
-use crate::error::Issue;
+use crate::error::{Issue, Num};
 
 /// Collects issues; each check names the path, the value and the expectation.
 struct Checker {
@@ -21,13 +21,16 @@ impl Checker {
     /// `lo < v < hi` (open interval) and finite.
     fn range(&mut self, path: &str, v: f64, lo: f64, hi: f64, what: &str) {
         if !v.is_finite() || v <= lo || v >= hi {
-            self.push(path, format!("{v} is out of range: expected {what} between {lo} and {hi} (exclusive)"));
+            self.push(
+                path,
+                format!("{} is out of range: expected {what} between {} and {} (exclusive)", Num(v), Num(lo), Num(hi)),
+            );
         }
     }
     /// `lo <= v <= hi` and finite.
     fn range_incl(&mut self, path: &str, v: f64, lo: f64, hi: f64, what: &str) {
         if !v.is_finite() || v < lo || v > hi {
-            self.push(path, format!("{v} is out of range: expected {what} from {lo} to {hi}"));
+            self.push(path, format!("{} is out of range: expected {what} from {} to {}", Num(v), Num(lo), Num(hi)));
         }
     }
     fn one_of(&mut self, path: &str, v: &str, options: &[&str]) {
@@ -43,13 +46,17 @@ impl Checker {
             if w[1].partial_cmp(&w[0]) != Some(std::cmp::Ordering::Greater) {
                 self.push(
                     &format!("{path}[{}]", i + 1),
-                    format!("{} is not above the previous entry {}: the axis must be strictly increasing", w[1], w[0]),
+                    format!(
+                        "{} is not above the previous entry {}: the axis must be strictly increasing",
+                        Num(w[1]),
+                        Num(w[0])
+                    ),
                 );
             }
         }
         for (i, x) in v.iter().enumerate() {
             if !x.is_finite() {
-                self.push(&format!("{path}[{i}]"), format!("{x} is not a finite number"));
+                self.push(&format!("{path}[{i}]"), format!("{} is not a finite number", Num(*x)));
             }
         }
     }
@@ -123,7 +130,7 @@ pub fn validate_model(m: &ModelConfig) -> Vec<Issue> {
     if open_in.is_finite() && !(open_in > 30.0 && open_in < 400.0) {
         c.push(
             "valves.intake.ivc_deg_abdc",
-            format!("IVC {} °CA ABDC with IVO {} °CA BTDC gives an open period of {open_in} °CA: IVC must come after IVO (expected 30 to 400 °CA)", iv.ivc_deg_abdc, iv.ivo_deg_btdc),
+            format!("IVC {} °CA ABDC with IVO {} °CA BTDC gives an open period of {} °CA: IVC must come after IVO (expected 30 to 400 °CA)", Num(iv.ivc_deg_abdc), Num(iv.ivo_deg_btdc), Num(open_in)),
         );
     }
     let ev = &m.valves.exhaust;
@@ -133,7 +140,7 @@ pub fn validate_model(m: &ModelConfig) -> Vec<Issue> {
     if open_ex.is_finite() && !(open_ex > 30.0 && open_ex < 400.0) {
         c.push(
             "valves.exhaust.evc_deg_atdc",
-            format!("EVC {} °CA ATDC with EVO {} °CA BBDC gives an open period of {open_ex} °CA: EVC must come after EVO (expected 30 to 400 °CA)", ev.evc_deg_atdc, ev.evo_deg_bbdc),
+            format!("EVC {} °CA ATDC with EVO {} °CA BBDC gives an open period of {} °CA: EVC must come after EVO (expected 30 to 400 °CA)", Num(ev.evc_deg_atdc), Num(ev.evo_deg_bbdc), Num(open_ex)),
         );
     }
     for (p, d, l, cd, k) in [
@@ -206,7 +213,7 @@ pub fn validate_model(m: &ModelConfig) -> Vec<Issue> {
             if !q.is_finite() || *q < 0.0 || *q > 1e5 {
                 c.push(
                     &format!("pump.fuel_mg_per_stroke[{i}][{j}]"),
-                    format!("{q} is out of range: expected a fuel quantity from 0 to 1e5 mg"),
+                    format!("{} is out of range: expected a fuel quantity from 0 to 1e5 mg", Num(*q)),
                 );
             }
         }
@@ -215,7 +222,11 @@ pub fn validate_model(m: &ModelConfig) -> Vec<Issue> {
                 if b < a {
                     c.push(
                         &format!("pump.fuel_mg_per_stroke[{i}][{j}]"),
-                        format!("{b} is below {a} at the smaller rack: fuel must not decrease with rack position"),
+                        format!(
+                            "{} is below {} at the smaller rack: fuel must not decrease with rack position",
+                            Num(*b),
+                            Num(*a)
+                        ),
                     );
                 }
             }
@@ -295,7 +306,7 @@ pub fn validate_model(m: &ModelConfig) -> Vec<Issue> {
     // Turbocharger and aftercooler.
     let tc = &m.turbocharger;
     c.range("turbocharger.inertia_kg_m2", tc.inertia_kg_m2, 1e-6, 10.0, "an inertia in kg m²");
-    c.range("turbocharger.mechanical_efficiency", tc.mechanical_efficiency, 0.3, 1.0 + 1e-12, "an efficiency");
+    c.range_incl("turbocharger.mechanical_efficiency", tc.mechanical_efficiency, 0.3, 1.0, "an efficiency");
     c.range("turbocharger.turbine_flow_scale", tc.turbine_flow_scale, 0.05, 20.0, "a multiplier");
     c.range("turbocharger.turbine_efficiency_scale", tc.turbine_efficiency_scale, 0.05, 2.0, "a multiplier");
     c.range("turbocharger.compressor_flow_scale", tc.compressor_flow_scale, 0.05, 20.0, "a multiplier");
@@ -335,7 +346,10 @@ pub fn validate_model(m: &ModelConfig) -> Vec<Issue> {
     c.range_incl("governor.min_rack_pct", g.min_rack_pct, 0.0, 100.0, "a rack position in %");
     c.range_incl("governor.max_rack_pct", g.max_rack_pct, 0.0, 100.0, "a rack position in %");
     if g.max_rack_pct <= g.min_rack_pct {
-        c.push("governor.max_rack_pct", format!("{} is not above min_rack_pct {}", g.max_rack_pct, g.min_rack_pct));
+        c.push(
+            "governor.max_rack_pct",
+            format!("{} is not above min_rack_pct {}", Num(g.max_rack_pct), Num(g.min_rack_pct)),
+        );
     }
     let b = &m.brake;
     c.range_incl("brake.c1_nm", b.c1_nm, 0.0, 1e6, "a torque in N m");
@@ -444,7 +458,7 @@ pub fn validate_scenario(s: &ScenarioConfig) -> Vec<Issue> {
         if !p.t_s.is_finite() || p.t_s < 0.0 || p.t_s <= last {
             c.push(
                 &format!("load_schedule[{i}].t_s"),
-                format!("{} is not after the previous point: expected increasing times from 0 s", p.t_s),
+                format!("{} is not after the previous point: expected increasing times from 0 s", Num(p.t_s)),
             );
         }
         last = p.t_s;
@@ -455,7 +469,7 @@ pub fn validate_scenario(s: &ScenarioConfig) -> Vec<Issue> {
         if !p.t_s.is_finite() || p.t_s < 0.0 || p.t_s <= last {
             c.push(
                 &format!("lever_schedule[{i}].t_s"),
-                format!("{} is not after the previous point: expected increasing times from 0 s", p.t_s),
+                format!("{} is not after the previous point: expected increasing times from 0 s", Num(p.t_s)),
             );
         }
         last = p.t_s;

@@ -236,7 +236,7 @@ impl MeasuredData {
                         return Err(err(
                             Some(i + 2),
                             Some(h),
-                            format!("{c} is out of range: expected degrees of a 720° cycle"),
+                            format!("{} is out of range: expected degrees of a 720° cycle", crate::error::Num(*c)),
                         ));
                     }
                 }

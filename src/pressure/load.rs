@@ -4,7 +4,7 @@
 
 use super::data::{CSV_HEADER, MIN_CYCLES, PressureData, TestInputs, sidecar_path};
 use super::error::PressureError;
-use crate::error::{ConfigError, Issue};
+use crate::error::{ConfigError, Issue, Num};
 use std::path::Path;
 
 /// Highest plausible cylinder pressure in bar; above it the file is in kPa or Pa.
@@ -44,7 +44,12 @@ pub fn validate_inputs(t: &TestInputs) -> Vec<Issue> {
         if !x.is_finite() || x <= lo || x >= hi {
             v.push(Issue {
                 path: path.into(),
-                message: format!("{x} is out of range: expected {what} between {lo} and {hi} (exclusive)"),
+                message: format!(
+                    "{} is out of range: expected {what} between {} and {} (exclusive)",
+                    Num(x),
+                    Num(lo),
+                    Num(hi)
+                ),
             });
         }
     };

@@ -7,7 +7,7 @@
 use super::closed::{ClosedMotoredCase, MotoredHeatTransfer};
 use super::data::TestInputs;
 use super::error::PressureError;
-use crate::error::{ConfigError, Issue};
+use crate::error::{ConfigError, Issue, Num};
 use crate::physics::kinematics::CrankGeometry;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -207,7 +207,11 @@ fn push(issues: &mut Vec<Issue>, path: &str, message: String) {
 
 fn range(issues: &mut Vec<Issue>, path: &str, v: f64, lo: f64, hi: f64, what: &str) {
     if !v.is_finite() || v <= lo || v >= hi {
-        push(issues, path, format!("{v} is out of range: expected {what} between {lo} and {hi} (exclusive)"));
+        push(
+            issues,
+            path,
+            format!("{} is out of range: expected {what} between {} and {} (exclusive)", Num(v), Num(lo), Num(hi)),
+        );
     }
 }
 
@@ -283,7 +287,14 @@ pub fn validate_pressure_model(m: &PressureModel) -> Vec<Issue> {
             push(
                 &mut is,
                 &format!("mechanisms.{name}.{}", p.key),
-                format!("{} is out of range: expected {} [{}] from {} to {}", v[i], p.meaning, p.unit, p.lo, p.hi),
+                format!(
+                    "{} is out of range: expected {} [{}] from {} to {}",
+                    Num(v[i]),
+                    p.meaning,
+                    p.unit,
+                    Num(p.lo),
+                    Num(p.hi)
+                ),
             );
         }
     }

@@ -83,8 +83,8 @@ impl CompressorMap {
         if self.schema_version != 1 {
             is.push("schema_version", format!("{} is not supported (expected 1)", self.schema_version));
         }
-        is.positive("t_ref_K", self.t_ref_k, false);
-        is.positive("p_ref_bar", self.p_ref_bar, false);
+        is.within("t_ref_K", self.t_ref_k, 150.0, 500.0, "a reference temperature in K");
+        is.within("p_ref_bar", self.p_ref_bar, 0.1, 10.0, "a reference pressure in bar");
         if self.speed_lines.len() < 2 {
             is.push("speed_lines", format!("{} speed line(s); at least 2 are needed", self.speed_lines.len()));
         }
@@ -102,7 +102,7 @@ impl CompressorMap {
                         &nloc,
                         format!(
                             "{} is not above the previous line's {} (speed lines must be sorted by strictly increasing speed)",
-                            line.n_corr_rpm, p
+                            crate::error::Num(line.n_corr_rpm), crate::error::Num(p)
                         ),
                     );
                 }
@@ -119,7 +119,7 @@ impl CompressorMap {
                 let ok_pr = is.positive(&format!("{pp}.pr"), p.pr, false);
                 let mut ok_eta = is.positive(&format!("{pp}.eta"), p.eta, false);
                 if ok_eta && p.eta > 1.0 {
-                    is.push(&format!("{pp}.eta"), format!("{} must be <= 1", p.eta));
+                    is.push(&format!("{pp}.eta"), format!("{} must be <= 1", crate::error::Num(p.eta)));
                     ok_eta = false;
                 }
                 all_ok &= ok_m && ok_pr && ok_eta;
@@ -129,7 +129,7 @@ impl CompressorMap {
                             &format!("{pp}.mdot_corr_kg_s"),
                             format!(
                                 "{} is not above the previous point's {} (mass flow must increase from surge to choke along a speed line)",
-                                p.mdot_corr_kg_s, q.mdot_corr_kg_s
+                                crate::error::Num(p.mdot_corr_kg_s), crate::error::Num(q.mdot_corr_kg_s)
                             ),
                         );
                     }
@@ -138,7 +138,7 @@ impl CompressorMap {
                             &format!("{pp}.pr"),
                             format!(
                                 "{} is not below the previous point's {} (PR must decrease with mass flow along a speed line)",
-                                p.pr, q.pr
+                                crate::error::Num(p.pr), crate::error::Num(q.pr)
                             ),
                         );
                     }
@@ -155,7 +155,8 @@ impl CompressorMap {
                         &format!("{lp}.points[0].pr"),
                         format!(
                             "surge PR {} is not above the slower line's surge PR {} (speed lines must not cross)",
-                            surge.pr, sp
+                            crate::error::Num(surge.pr),
+                            crate::error::Num(sp)
                         ),
                     );
                 }
@@ -164,7 +165,11 @@ impl CompressorMap {
                 {
                     is.push(
                         &format!("{lp}.points[{}].mdot_corr_kg_s", line.points.len() - 1),
-                        format!("choke flow {} is not above the slower line's choke flow {}", choke.mdot_corr_kg_s, cm),
+                        format!(
+                            "choke flow {} is not above the slower line's choke flow {}",
+                            crate::error::Num(choke.mdot_corr_kg_s),
+                            crate::error::Num(cm)
+                        ),
                     );
                 }
                 prev_surge_pr = Some(surge.pr);

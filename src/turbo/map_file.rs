@@ -77,11 +77,21 @@ impl Issues {
             false
         } else if v < 0.0 || (!allow_zero && v == 0.0) {
             let need = if allow_zero { ">= 0" } else { "> 0" };
-            self.push(loc, format!("{v} must be {need}"));
+            self.push(loc, format!("{} must be {need}", crate::error::Num(v)));
             false
         } else {
             true
         }
+    }
+    /// Finite and within `[lo, hi]` (`what` names the quantity and its unit); returns
+    /// whether the value is usable.
+    pub(super) fn within(&mut self, loc: &str, v: f64, lo: f64, hi: f64, what: &str) -> bool {
+        let ok = v.is_finite() && (lo..=hi).contains(&v);
+        if !ok {
+            let (v, lo, hi) = (crate::error::Num(v), crate::error::Num(lo), crate::error::Num(hi));
+            self.push(loc, format!("{v} is out of range: expected {what} from {lo} to {hi}"));
+        }
+        ok
     }
     pub(super) fn finish(self, what: &str) -> Result<(), MapError> {
         if self.0.is_empty() { Ok(()) } else { Err(MapError::Invalid { what: what.to_string(), issues: self.0 }) }

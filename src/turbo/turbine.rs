@@ -95,7 +95,7 @@ impl TurbineMap {
         if self.schema_version != 1 {
             is.push("schema_version", format!("{} is not supported (expected 1)", self.schema_version));
         }
-        is.positive("tip_diameter_m", self.tip_diameter_m, false);
+        is.within("tip_diameter_m", self.tip_diameter_m, 0.005, 2.0, "a rotor tip diameter in m");
         if self.n_entries == 0 {
             is.push("n_entries", "0 must be >= 1");
         }
@@ -114,7 +114,7 @@ impl TurbineMap {
                         &nloc,
                         format!(
                             "{} is not above the previous line's {} (speed lines must be sorted by strictly increasing speed)",
-                            line.n_red_rpm_per_sqrtk, p
+                            crate::error::Num(line.n_red_rpm_per_sqrtk), crate::error::Num(p)
                         ),
                     );
                 }
@@ -132,7 +132,7 @@ impl TurbineMap {
                     is.push(&format!("{pp}.er"), format!("{} is not a finite number", p.er));
                     false
                 } else if p.er < 1.0 {
-                    is.push(&format!("{pp}.er"), format!("{} must be >= 1", p.er));
+                    is.push(&format!("{pp}.er"), format!("{} must be >= 1", crate::error::Num(p.er)));
                     false
                 } else {
                     true
@@ -141,7 +141,7 @@ impl TurbineMap {
                 let ok_m = is.positive(&floc, m, true);
                 if ok_er && ok_m {
                     if p.er == 1.0 && m != 0.0 {
-                        is.push(&floc, format!("{m} must be 0 at er = 1 (no pressure drop)"));
+                        is.push(&floc, format!("{} must be 0 at er = 1 (no pressure drop)", crate::error::Num(m)));
                     }
                     if p.er > 1.0 && m == 0.0 {
                         is.push(&floc, "0 must be > 0 for er > 1");
@@ -153,7 +153,8 @@ impl TurbineMap {
                             &format!("{pp}.er"),
                             format!(
                                 "{} is not above the previous point's {} (expansion ratio must increase along a line)",
-                                p.er, q.er
+                                crate::error::Num(p.er),
+                                crate::error::Num(q.er)
                             ),
                         );
                     }
@@ -183,14 +184,18 @@ impl TurbineMap {
                 {
                     is.push(
                         &format!("{pp}.bsr"),
-                        format!("{} is not above the previous point's {} (BSR must increase)", p.bsr, b),
+                        format!(
+                            "{} is not above the previous point's {} (BSR must increase)",
+                            crate::error::Num(p.bsr),
+                            crate::error::Num(b)
+                        ),
                     );
                 }
                 prev_bsr = Some(p.bsr);
             }
             if is.positive(&format!("{pp}.eta"), p.eta, true) {
                 if p.eta > 1.0 {
-                    is.push(&format!("{pp}.eta"), format!("{} must be <= 1", p.eta));
+                    is.push(&format!("{pp}.eta"), format!("{} must be <= 1", crate::error::Num(p.eta)));
                 }
                 eta_max = eta_max.max(p.eta);
             }
@@ -200,7 +205,11 @@ impl TurbineMap {
         {
             is.push(
                 "efficiency[0]",
-                format!("(bsr {}, eta {}) must be (0, 0): no shaft power at standstill", p0.bsr, p0.eta),
+                format!(
+                    "(bsr {}, eta {}) must be (0, 0): no shaft power at standstill",
+                    crate::error::Num(p0.bsr),
+                    crate::error::Num(p0.eta)
+                ),
             );
         }
         if !self.efficiency.is_empty() && eta_max <= 0.0 {
