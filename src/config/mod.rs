@@ -41,7 +41,8 @@ pub fn parse_json<T: DeserializeOwned>(text: &str, file: &str) -> Result<T, Conf
     serde_path_to_error::deserialize(de).map_err(|e| {
         let path = e.path().to_string();
         let inner = e.into_inner();
-        let path = if path.is_empty() || path == "." { "(root)".to_string() } else { path };
+        // serde_path_to_error writes `?` for a key it could not read (e.g. `{not json`).
+        let path = if path.is_empty() || path == "." || path == "?" { "(root)".to_string() } else { path };
         ConfigError { file: file.to_string(), issues: vec![Issue { path, message: inner.to_string() }] }
     })
 }

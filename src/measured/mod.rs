@@ -135,7 +135,8 @@ impl MeasuredData {
                 file: side_path.display().to_string(),
                 line: None,
                 column: None,
-                message: e.to_string(),
+                // The issues only: `file` already names the sidecar.
+                message: e.issues.iter().map(|i| i.to_string()).collect::<Vec<_>>().join("; "),
             })?;
         let scen_issues = crate::config::validate_scenario(&sidecar.scenario);
         if let Some(i) = scen_issues.first() {
@@ -262,7 +263,12 @@ impl MeasuredData {
                 return Err(err(
                     Some(i + 2),
                     Some(h),
-                    format!("{} is implausible: expected {unit} between {lo} and {hi} (wrong unit?)", v[i]),
+                    format!(
+                        "{} is implausible: expected {unit} between {} and {} (wrong unit?)",
+                        crate::error::Num(v[i]),
+                        crate::error::Num(lo),
+                        crate::error::Num(hi)
+                    ),
                 ));
             }
             channels.push((h.clone(), v));
@@ -389,6 +395,9 @@ mod tests {
         assert!(e.message.contains("at least 3"), "{e}");
         let e = load_err("text", "t_s,speed_rpm\n0,1\n0.1,fast\n0.2,1\n");
         assert!(e.message.contains("not a number"), "{e}");
+        // An absurd value is echoed short, not as 301 digits.
+        let e = load_err("huge", "t_s,speed_rpm\n0,1\n0.1,1e300\n0.2,1\n");
+        assert!(e.message.starts_with("1e300 is implausible"), "{e}");
     }
 
     #[test]
@@ -400,5 +409,10 @@ mod tests {
         std::fs::write(MeasuredData::sidecar_path(&p), r#"{"schema_version":1,"scenario":{},"sensors":{}}"#).unwrap();
         let e = MeasuredData::load(&p).unwrap_err();
         assert!(e.message.contains("scenario"), "{e}");
+        // A syntax error: the sidecar named once (as the file), the JSON position in the message.
+        std::fs::write(MeasuredData::sidecar_path(&p), "{not json").unwrap();
+        let e = MeasuredData::load(&p).unwrap_err();
+        assert!(e.message.starts_with("(root): key must be a string at line 1"), "{e}");
+        assert_eq!(e.to_string().matches("data.csv.json").count(), 1, "{e}");
     }
 }
