@@ -6,8 +6,12 @@
 //! At a fixed fill a hydraulic brake's torque grows as ω^s (s = 2), so when the engine droops
 //! the brake asks for less than L times the full-load torque (README, *Validation*).
 
-use super::{interp1, pow_pos};
+use super::{interp1, pow_pos, smooth_sign};
 use crate::scalar::Scalar;
+
+/// Half-width of the smoothed sign of the brake's constant torque C1 [rad/s] (the
+/// mean-fmep friction uses the same).
+pub const C1_SIGN_WIDTH_RAD_S: f64 = 0.5;
 
 /// The brake's constants (model file `brake`).
 #[derive(Clone, Debug)]
@@ -25,13 +29,18 @@ pub struct BrakeParams {
 }
 
 impl BrakeParams {
-    /// Brake torque `T_L = C1 + L T_ref (ω/ω_ref)^s` [N m] (physics.md §10.3 [L]: the
-    /// hydraulic dynamometer's T = C1 + k ω^s, with the fill coefficient k written as
+    /// Brake torque `T_L = sgn(ω) (C1 + L T_ref |ω/ω_ref|^s)` [N m] (physics.md §10.3 [L]:
+    /// the hydraulic dynamometer's T = C1 + k ω^s, with the fill coefficient k written as
     /// L T_ref/ω_ref^s). L the fill [-], ω [rad/s], T_ref the full-load torque at ω_ref
-    /// [N m], ω_ref [rad/s]. For ω ≤ 0 the speed term is 0 (`pow_pos`): only C1 remains.
+    /// [N m], ω_ref [rad/s]. A brake only absorbs power (T_L ω ≥ 0): the torque is odd in
+    /// ω, so a stalling engine is not driven backwards by C1, and C1's sign is smoothed over
+    /// ±[`C1_SIGN_WIDTH_RAD_S`] (relative change 8e-6 at 1180 rpm) for the implicit solver.
     pub fn torque<S: Scalar>(&self, load: S, omega: S, t_ref: f64, omega_ref: f64) -> S {
-        let ratio = pow_pos(omega / omega_ref, self.exponent);
-        load * ratio * t_ref + self.c1
+        let x = omega / omega_ref;
+        // pow_pos is 0 at and below 0: the difference is sgn(x)|x|^s, exactly x^s for x > 0.
+        let ratio = pow_pos(x, self.exponent) - pow_pos(-x, self.exponent);
+        let c1 = if self.c1 == 0.0 { S::zero() } else { smooth_sign(omega, C1_SIGN_WIDTH_RAD_S) * self.c1 };
+        load * ratio * t_ref + c1
     }
 
     /// Fill lag `dL/dt = (L_cmd − L)/τ_fill` [1/s] (physics.md §10.3: the brake follows
@@ -66,20 +75,30 @@ mod tests {
     fn torque_scales_with_the_fill_and_as_omega_to_the_s() {
         let b = brake();
         let (t_ref, w_ref) = (1520.0, 123.6);
-        // At the reference speed: C1 + L T_ref.
+        // At the reference speed: C1 + L T_ref (C1 times its smoothed sign w/sqrt(w² + ε²)).
+        let c1 = |w: f64| 20.0 * w / (w * w + C1_SIGN_WIDTH_RAD_S.powi(2)).sqrt();
         let t: f64 = b.torque(0.75, w_ref, t_ref, w_ref);
-        assert!((t - (20.0 + 0.75 * 1520.0)).abs() < 1e-9, "{t}");
+        assert!((t - (c1(w_ref) + 0.75 * 1520.0)).abs() < 1e-9, "{t}");
         // ω² law: 5 % droop leaves 0.95² of the speed term.
         let t95: f64 = b.torque(0.75, 0.95 * w_ref, t_ref, w_ref);
-        assert!((t95 - (20.0 + 0.75 * 1520.0 * 0.9025)).abs() < 1e-9, "{t95}");
-        // An empty brake and a stopped engine leave C1 only.
-        assert_eq!(b.torque(0.0_f64, w_ref, t_ref, w_ref), 20.0);
-        assert_eq!(b.torque(0.75_f64, 0.0, t_ref, w_ref), 20.0);
-        assert_eq!(b.torque(0.75_f64, -10.0, t_ref, w_ref), 20.0);
-        // Exact derivatives: ∂T/∂ω = s L T_ref ω^(s−1)/ω_ref^s, ∂T/∂L = T_ref (ω/ω_ref)^s.
+        assert!((t95 - (c1(0.95 * w_ref) + 0.75 * 1520.0 * 0.9025)).abs() < 1e-9, "{t95}");
+        // An empty brake leaves C1 only (its smoothed sign 1 − 8e-6 at 1180 rpm).
+        assert!((b.torque(0.0_f64, w_ref, t_ref, w_ref) - 20.0).abs() < 20.0 * 1e-5);
+        // A stopped engine feels no brake torque, a reversed one the mirrored torque: the
+        // brake only absorbs power (T ω ≥ 0).
+        assert_eq!(b.torque(0.75_f64, 0.0, t_ref, w_ref), 0.0);
+        for w in [-200.0, -10.0, -0.1, 0.1, 10.0, 200.0] {
+            let (fwd, back): (f64, f64) = (b.torque(0.75, w, t_ref, w_ref), b.torque(0.75, -w, t_ref, w_ref));
+            assert_eq!(fwd, -back, "odd in ω at {w}");
+            assert!(fwd * w > 0.0, "absorbs power at {w}: {fwd}");
+        }
+        // Exact derivatives: ∂T/∂ω = s L T_ref ω^(s−1)/ω_ref^s + C1 ε²/(ω² + ε²)^(3/2),
+        // ∂T/∂L = T_ref (ω/ω_ref)^s.
         let w = 110.0;
         let dw = b.torque(Dual64::from(0.5), Dual64::new(w, 1.0), t_ref, w_ref).eps;
-        assert!((dw - 2.0 * 0.5 * t_ref * w / (w_ref * w_ref)).abs() < 1e-9 * dw.abs(), "{dw}");
+        let eps2 = C1_SIGN_WIDTH_RAD_S.powi(2);
+        let dc1 = 20.0 * eps2 / (w * w + eps2).powf(1.5);
+        assert!((dw - 2.0 * 0.5 * t_ref * w / (w_ref * w_ref) - dc1).abs() < 1e-9 * dw.abs(), "{dw}");
         let dl = b.torque(Dual64::new(0.5, 1.0), Dual64::from(w), t_ref, w_ref).eps;
         assert!((dl - t_ref * (w / w_ref).powi(2)).abs() < 1e-9 * dl, "{dl}");
     }
