@@ -416,6 +416,23 @@ pub struct WhitehouseWayCfg {
     pub k_react: f64,
     /// Activation temperature [K].
     pub act_temp_k: f64,
+    /// NTUA's spray-quality coupling of the preparation constant (physics.md §5.1, §5.4):
+    /// `K = K_ref (SMD_ref/SMD)^n`, SMD by Hiroyasu & Kadota at each injection. Absent:
+    /// `K = K_ref` (the shipped MWM model, calibrated without it).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub spray_coupling: Option<SprayCouplingCfg>,
+}
+
+/// Reference of the spray coupling: the injection at which `K = K_ref`.
+#[derive(Deserialize, Serialize, Clone, Debug)]
+#[serde(deny_unknown_fields)]
+pub struct SprayCouplingCfg {
+    /// Exponent n of `(SMD_ref/SMD)^n` [-] (2.5 per the source papers).
+    pub smd_exponent: f64,
+    /// Fuel per stroke of the reference injection [mg].
+    pub reference_fuel_mg: f64,
+    /// Gas density in the injection chamber at the reference SOI [kg/m³].
+    pub reference_density_kg_m3: f64,
 }
 
 /// Watson double-Wiebe constants.

@@ -241,6 +241,18 @@ pub fn validate_model(m: &ModelConfig) -> Vec<Issue> {
     c.range_incl("combustion.whitehouse_way.o2_exp", ww.o2_exp, 0.0, 3.0, "an exponent");
     c.range("combustion.whitehouse_way.k_react", ww.k_react, 0.0, 1e15, "a positive reaction constant");
     c.range_incl("combustion.whitehouse_way.act_temp_k", ww.act_temp_k, 0.0, 1e5, "an activation temperature in K");
+    if let Some(sc) = &ww.spray_coupling {
+        let p = "combustion.whitehouse_way.spray_coupling";
+        c.range_incl(&format!("{p}.smd_exponent"), sc.smd_exponent, 0.0, 5.0, "an exponent");
+        c.range(&format!("{p}.reference_fuel_mg"), sc.reference_fuel_mg, 0.0, 1e5, "a fuel mass per stroke in mg");
+        c.range(
+            &format!("{p}.reference_density_kg_m3"),
+            sc.reference_density_kg_m3,
+            0.0,
+            1000.0,
+            "a gas density in kg/m³",
+        );
+    }
     c.range("combustion.watson.duration_deg", cb.watson.duration_deg, 5.0, 300.0, "a combustion duration in °CA");
     c.range("combustion.watson.a", cb.watson.a, 0.0, 2.0, "a constant");
     c.range_incl("combustion.watson.b", cb.watson.b, 0.0, 2.0, "a constant");

@@ -6,7 +6,7 @@ use super::layout::Layout;
 use crate::config::model::{ModelConfig, WallCfg};
 use crate::error::{ConfigError, Issue};
 use crate::physics::brake::BrakeParams;
-use crate::physics::combustion::{IgnitionDelay, IgnitionDelayCorrelation, WatsonWiebe, WhitehouseWay};
+use crate::physics::combustion::{HiroyasuKadota, IgnitionDelay, IgnitionDelayCorrelation, WatsonWiebe, WhitehouseWay};
 use crate::physics::friction::{RezekaHenein, RingFrictionModel, StribeckRing, TransientFriction};
 use crate::physics::heat_transfer::{Annand, WallParams, Woschni};
 use crate::physics::kinematics::CrankGeometry;
@@ -194,6 +194,8 @@ pub struct Engine {
     pub combustion: CombustionModel,
     /// Whitehouse–Way law.
     pub ww: WhitehouseWay,
+    /// NTUA's spray coupling of the preparation constant (None: K = K_ref).
+    pub spray: Option<SprayCoupling>,
     /// Watson double-Wiebe law.
     pub watson: WatsonWiebe,
     /// Ignition-delay correlation.
@@ -299,6 +301,37 @@ fn ignition_delay(c: &crate::config::model::IgnitionDelayCfg) -> IgnitionDelay {
         _ => IgnitionDelayCorrelation::HardenbergHase,
     };
     IgnitionDelay { correlation, cetane_number: c.cetane_number, multiplier: c.multiplier }
+}
+
+/// NTUA's spray-quality coupling of the Whitehouse–Way preparation constant (physics.md
+/// §5.1, §5.4): `K = K_ref (SMD_ref/SMD)^n`, SMD by Hiroyasu & Kadota from the injection's
+/// fuel and the injection chamber's gas density at SOI ([`Engine::preparation_factor`]).
+#[derive(Clone, Debug)]
+pub struct SprayCoupling {
+    /// Exponent n [-].
+    pub exponent: f64,
+    /// SMD of the reference injection [m].
+    pub smd_ref_m: f64,
+    /// The SMD correlation (pintle nozzle).
+    pub hk: HiroyasuKadota,
+}
+
+/// Mean injection pressure drop in the SMD [Pa]. The injection rate per crank angle is the
+/// same at every injection (duration ∝ fuel), so the pressure drop is too, and it cancels in
+/// SMD_ref/SMD: its value does not matter (25 MPa, physics.md §5.4's check value).
+pub const SPRAY_DP_PA: f64 = 25e6;
+/// Fuel density for the SMD's fuel volume [kg/m³] (diesel; cancels in SMD_ref/SMD as well).
+pub const FUEL_DENSITY_KG_M3: f64 = 840.0;
+
+impl SprayCoupling {
+    /// The coupling of a model's `spray_coupling` block (reference fuel [mg], density
+    /// [kg/m³]).
+    fn from_cfg(c: &crate::config::model::SprayCouplingCfg) -> Self {
+        let hk = HiroyasuKadota { a_um: HiroyasuKadota::A_PINTLE };
+        let smd_ref_m =
+            hk.smd_m(SPRAY_DP_PA, c.reference_density_kg_m3, c.reference_fuel_mg * 1e-6 / FUEL_DENSITY_KG_M3);
+        Self { exponent: c.smd_exponent, smd_ref_m, hk }
+    }
 }
 
 /// The Whitehouse–Way law with the model's constants.
@@ -512,6 +545,7 @@ impl Engine {
             pump_fuel,
             combustion,
             ww: whitehouse_way(&m.combustion.whitehouse_way),
+            spray: m.combustion.whitehouse_way.spray_coupling.as_ref().map(SprayCoupling::from_cfg),
             watson: WatsonWiebe {
                 a: m.combustion.watson.a,
                 b: m.combustion.watson.b,

@@ -109,7 +109,7 @@ impl Engine {
                 let m_i = injected - m.inj_at_soi;
                 let m_u = injected - prepared;
                 let m_pu = prepared - burned;
-                let prep = ww.preparation_rate(m_i, m_u, self.p_o2(zone), S::one());
+                let prep = ww.preparation_rate(m_i, m_u, self.p_o2(zone), S::from(m.k_prep_factor));
                 let burn = if m.burning { ww.reaction_rate(m_pu, p_o2, t_burn, omega) } else { S::zero() };
                 CombustionRates {
                     prep,

@@ -121,6 +121,22 @@ impl Engine {
         interp1(&self.pump_rack, &col, rack).max(0.0)
     }
 
+    /// Whitehouse–Way preparation-constant factor K/K_ref [-] of an injection of `fuel` [kg]
+    /// into gas of density `rho` [kg/m³] (the injection chamber at SOI): NTUA's
+    /// `(SMD_ref/SMD)^n` with SMD = A Δp^−0.135 ρ^0.121 V_f^0.131 (Hiroyasu & Kadota; physics.md
+    /// §5.1, §5.4; the constant Δp and fuel density cancel, so K/K_ref =
+    /// (ρ_ref/ρ)^(0.121 n) (m_f,ref/m_f)^(0.131 n)). 1 without the `spray_coupling` block
+    /// or for no fuel.
+    pub fn preparation_factor(&self, fuel: f64, rho: f64) -> f64 {
+        match &self.spray {
+            Some(s) if fuel > 0.0 => {
+                let smd = s.hk.smd_m(super::build::SPRAY_DP_PA, rho, fuel / super::build::FUEL_DENSITY_KG_M3);
+                crate::physics::combustion::preparation_k_factor(s.smd_ref_m, smd, s.exponent)
+            }
+            _ => 1.0,
+        }
+    }
+
     /// Injection duration Δθ_inj = max(Δθ_ref m_f/m_f,ref, Δθ_min) [rad of crank], fuel m_f
     /// [kg]: proportional to the fuel quantity, at least the minimum. The project's
     /// construction: a rectangular rate of fixed height per crank angle (physics.md §5.1 [F]:
@@ -371,6 +387,40 @@ mod tests {
     fn air(e: &Engine, p: f64, t: f64, v: f64) -> Gas<f64> {
         let m = p * v / (e.gas.r_gas(0.0) * t);
         e.gas_state(&[m, 0.0, m * e.gas.u_sensible(t, 0.0)], v)
+    }
+
+    /// The default engine with NTUA's spray coupling referenced to 188.7 mg into 25.05 kg/m³
+    /// (the MWM's full-load injection at 1250 rpm).
+    fn engine_with_spray(n: f64) -> Engine {
+        let mut m = crate::config::default_model();
+        m.combustion.whitehouse_way.spray_coupling = Some(crate::config::model::SprayCouplingCfg {
+            smd_exponent: n,
+            reference_fuel_mg: 188.7,
+            reference_density_kg_m3: 25.05,
+        });
+        Engine::build(&m, None).unwrap()
+    }
+
+    #[test]
+    fn spray_coupling_scales_preparation_as_the_smd_to_the_minus_n() {
+        let (m_ref, rho_ref) = (188.7e-6, 25.05);
+        // Off (the shipped model): 1 at any injection.
+        assert_eq!(engine().preparation_factor(60e-6, 16.5), 1.0);
+        let e = engine_with_spray(2.5);
+        // 1 at the reference injection; 1 without fuel.
+        assert!((e.preparation_factor(m_ref, rho_ref) - 1.0).abs() < 1e-12);
+        assert_eq!(e.preparation_factor(0.0, rho_ref), 1.0);
+        // Elsewhere (ρ_ref/ρ)^(0.121 n) (m_ref/m)^(0.131 n): Hiroyasu–Kadota's exponents,
+        // the constant injection pressure and fuel density cancelling. The MWM's 25 % load
+        // point at 1250 rpm (58 mg into 16.5 kg/m³): 1.67, preparation faster.
+        for (m_f, rho) in [(58e-6, 16.5), (189.6e-6, 14.05), (20e-6, 30.0)] {
+            let expect = (rho_ref / rho).powf(0.121 * 2.5) * (m_ref / m_f).powf(0.131 * 2.5);
+            let k = e.preparation_factor(m_f, rho);
+            assert!((k - expect).abs() < 1e-12 * expect, "{m_f} kg into {rho} kg/m³: {k} vs {expect}");
+        }
+        assert!((e.preparation_factor(58e-6, 16.5) - 1.67).abs() < 0.01);
+        // n = 0 is the neutral value: no coupling.
+        assert!((engine_with_spray(0.0).preparation_factor(58e-6, 16.5) - 1.0).abs() < 1e-15);
     }
 
     #[test]

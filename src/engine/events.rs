@@ -9,7 +9,7 @@
 //! event and cannot re-fire after a reset (diffsol-notes §3.4).
 
 use super::build::{CombustionModel, Engine};
-use super::layout::{cyl, gov};
+use super::layout::{cyl, gov, vol};
 use crate::physics::combustion::WiebeShape;
 use std::f64::consts::PI;
 
@@ -69,6 +69,9 @@ pub struct CylModes {
     pub fuel_cycle: f64,
     /// Value of the cumulative injected-fuel state at the last SOI [kg].
     pub inj_at_soi: f64,
+    /// Whitehouse–Way preparation-constant factor K/K_ref of this injection, fixed at its
+    /// SOI from the spray (1 without the spray coupling; [`Engine::preparation_factor`]).
+    pub k_prep_factor: f64,
     /// Ignition-delay integral running (set at SOI, cleared at ignition).
     pub ign_active: bool,
     /// Burning: from ignition (the delay integral reaching 1, an event) to the next SOI.
@@ -157,6 +160,7 @@ impl Modes {
                 inj_rate_per_rad: 0.0,
                 fuel_cycle: 0.0,
                 inj_at_soi: 0.0,
+                k_prep_factor: 1.0,
                 ign_active: false,
                 burning: false,
                 soi_at: 0.0,
@@ -340,6 +344,16 @@ impl Modes {
                 m.inj_rate_per_rad = if fuel > 0.0 { fuel / dur } else { 0.0 };
                 m.injecting = fuel > 0.0;
                 m.inj_at_soi = y[o + cyl::F_INJ];
+                if engine.spray.is_some() {
+                    // The spray forms in the injection chamber: the prechamber (IDI) or the
+                    // main chamber (DI), at its density now.
+                    let rho = if engine.idi {
+                        y[o + cyl::PC + vol::M] / engine.v_pc
+                    } else {
+                        y[o + cyl::MC + vol::M] / engine.main_volume(c, theta)
+                    };
+                    m.k_prep_factor = engine.preparation_factor(fuel, rho);
+                }
                 m.ign_active = fuel > 0.0;
                 m.burning = false;
                 m.soi_at = theta;
@@ -382,6 +396,39 @@ mod tests {
         }
         m.all_on();
         assert_eq!(m, m.clone(), "sparsity-probe modes");
+    }
+
+    /// With the spray coupling the SOI fixes the injection's preparation factor from the
+    /// fuel and the prechamber's density then; without it the factor stays 1.
+    #[test]
+    fn soi_fixes_the_spray_preparation_factor() {
+        let mut model = crate::config::default_model();
+        let plain = Engine::build(&model, None).unwrap();
+        model.combustion.whitehouse_way.spray_coupling = Some(crate::config::model::SprayCouplingCfg {
+            smd_exponent: 2.5,
+            reference_fuel_mg: 188.7,
+            reference_density_kg_m3: 25.05,
+        });
+        let e = Engine::build(&model, None).unwrap();
+        for (engine, coupled) in [(&plain, false), (&e, true)] {
+            let mut y = vec![0.0; engine.layout.n];
+            let o = engine.layout.cyl[1];
+            y[engine.layout.gov + gov::RACK] = 0.5;
+            y[engine.layout.crank + 1] = 125.7;
+            y[o + cyl::PC + vol::M] = 16.5 * engine.v_pc;
+            let mut m = Modes::new(engine, 0.0);
+            let soi = m.cyl[1].next[EventKind::Soi.index()];
+            m.fire(engine, 1, EventKind::Soi, soi, &mut y);
+            let k = m.cyl[1].k_prep_factor;
+            if coupled {
+                let expect = engine.preparation_factor(m.cyl[1].fuel_cycle, 16.5);
+                assert!(m.cyl[1].fuel_cycle > 0.0 && expect > 1.0, "{expect}");
+                assert_eq!(k, expect);
+            } else {
+                assert_eq!(k, 1.0);
+            }
+            assert_eq!(m, m.clone(), "modes stay comparable");
+        }
     }
 
     #[test]

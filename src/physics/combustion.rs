@@ -497,11 +497,11 @@ impl HiroyasuKadota {
 }
 
 /// NTUA coupling of spray quality to Whitehouse–Way preparation (physics.md §5.1/§5.4,
-/// per the source papers [F]): `K/K_ref = (SMD_ref/SMD)^2.5` [-]; SMD values [m] (the
-/// current one floored at 0.1 μm). Pass the result as `k_factor` to
-/// [`WhitehouseWay::preparation_rate`].
-pub fn preparation_k_factor<S: Scalar>(smd_ref_m: f64, smd_m: S) -> S {
-    (soft_floor(smd_m, 1e-7, 0.0).recip() * smd_ref_m).powf(2.5)
+/// per the source papers [F]): `K/K_ref = (SMD_ref/SMD)^n` [-], n = 2.5 in the source
+/// papers; SMD values [m] (the current one floored at 0.1 μm). Pass the result as
+/// `k_factor` to [`WhitehouseWay::preparation_rate`].
+pub fn preparation_k_factor<S: Scalar>(smd_ref_m: f64, smd_m: S, exponent: f64) -> S {
+    (soft_floor(smd_m, 1e-7, 0.0).recip() * smd_ref_m).powf(exponent)
 }
 
 #[cfg(test)]
@@ -710,9 +710,9 @@ mod tests {
         let smd = hk.smd_m(25e6_f64, 20.0, 225e-9);
         assert!((smd * 1e6 - 47.0).abs() < 0.6, "SMD {} μm", smd * 1e6);
         // finer spray → faster preparation, K ∝ SMD^-2.5
-        let k = preparation_k_factor(smd, 0.5 * smd);
+        let k = preparation_k_factor(smd, 0.5 * smd, 2.5);
         assert!((k - 2.0_f64.powf(2.5)).abs() < 1e-12);
-        assert!((preparation_k_factor(smd, smd) - 1.0).abs() < 1e-12);
+        assert!((preparation_k_factor(smd, smd, 2.5) - 1.0).abs() < 1e-12);
         let d = hk.smd_m(Dual64::new(0.0, 1.0), Dual64::new(0.0, 1.0), Dual64::new(0.0, 1.0));
         assert!(d.re > 0.0 && d.eps.is_finite());
         // higher injection pressure → smaller drops
