@@ -366,6 +366,22 @@ fn writable_dir(dir: &Path) -> Result<(), String> {
     std::fs::remove_file(&probe).map_err(|e| format!("--out {}: cannot remove {}: {e}", dir.display(), probe.display()))
 }
 
+/// The model file and scenario folder of `validate` and `calibrate` (by default the
+/// repository's `models/…` and `scenarios/`, relative to the working folder) must exist:
+/// say so before anything runs, with the way out.
+fn require_inputs(model: &Path, scenarios: &Path) -> Result<(), String> {
+    for (flag, p) in [("--model", model), ("--scenarios", scenarios)] {
+        if !p.exists() {
+            let cwd = std::env::current_dir().map(|d| d.display().to_string()).unwrap_or_else(|_| "?".into());
+            return Err(format!(
+                "{flag} {}: not found (relative to {cwd}); the defaults are the repository's files: run from the repository root or pass --model and --scenarios",
+                p.display()
+            ));
+        }
+    }
+    Ok(())
+}
+
 /// [`writable_dir`] for the folder of an output file (`--out FILE`).
 fn writable_file_dir(file: &Path) -> Result<(), String> {
     match file.parent() {
@@ -512,6 +528,7 @@ fn run(cli: Cli) -> Result<ExitCode, String> {
             Ok(ExitCode::SUCCESS)
         }
         Command::Validate { model, scenarios, threads, out } => {
+            require_inputs(&model, &scenarios)?;
             writable_dir(&out)?;
             let (m, s, dir) = load_inputs(&Some(model), &Some(scenarios.join("load_10_75_1180rpm.json")))
                 .map_err(|e| e.to_string())?;
@@ -522,6 +539,7 @@ fn run(cli: Cli) -> Result<ExitCode, String> {
         }
         Command::Calibrate { model, threads, max_iter, scenarios, steady_only, out } => {
             use dieselsim::sim::calibrate;
+            require_inputs(&model, &scenarios)?;
             writable_dir(&out)?;
             let (m, s, dir) = load_inputs(&Some(model), &None).map_err(|e| e.to_string())?;
             let pool =

@@ -190,3 +190,24 @@ fn bad_spray_coupling_is_named() {
     assert!(msg.contains("combustion.whitehouse_way.spray_coupling.smd_exponent: 9 is out of range"), "{msg}");
     assert!(msg.contains("spray_coupling.reference_density_kg_m3: -1 is out of range"), "{msg}");
 }
+
+/// `validate` run outside the repository, where its default `models/…` and `scenarios/` do not
+/// exist: one clear error saying what to do, before any run.
+#[test]
+fn validate_outside_the_repository_says_what_to_pass() {
+    let dir = std::env::temp_dir().join(format!("dieselsim_elsewhere_{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("tmp dir");
+    let out = Command::new(env!("CARGO_BIN_EXE_dieselsim"))
+        .current_dir(&dir)
+        .args(["validate", "--out", "v"])
+        .output()
+        .expect("binary runs");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success() && !stderr.contains("panicked"), "{stderr}");
+    assert!(
+        stderr.contains("--model models/mwm_tbrhs518s.json: not found") && stderr.contains("repository root"),
+        "{stderr}"
+    );
+    assert!(!dir.join("v").exists(), "the output folder was made before the inputs were checked");
+    let _ = std::fs::remove_dir_all(&dir);
+}
