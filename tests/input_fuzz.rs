@@ -1,0 +1,140 @@
+//! Every field of the shipped model, scenario and turbocharger maps, set in turn to 0, −1,
+//! ±1e300 and 1e-300 (numbers), "bogus" and "" (strings), [] and all-1e300 (arrays of
+//! numbers): the input is either rejected with a short message, or it builds and runs (the
+//! steady search and 20 ms of transient) without a panic. A run may still fail in the
+//! solver, with its report; it may not panic. This is the regression form of a fuzz run made
+//! through the command line, which found no panic and 13 messages that printed the value as
+//! 301 digits.
+
+mod common;
+
+use dieselsim::config;
+use dieselsim::sim::Simulation;
+use serde_json::Value;
+use std::panic::{AssertUnwindSafe, catch_unwind};
+use std::path::Path;
+
+/// JSON pointers and values of every scalar leaf, every array of scalars, and the first
+/// element of each such array; arrays of objects by their first two elements.
+fn leaves(v: &Value, at: &str, out: &mut Vec<(String, Value)>) {
+    match v {
+        Value::Object(m) => {
+            for (k, x) in m {
+                leaves(x, &format!("{at}/{k}"), out);
+            }
+        }
+        Value::Array(a) if a.iter().all(|x| !x.is_object() && !x.is_array()) => {
+            out.push((at.to_string(), v.clone()));
+            if let Some(x) = a.first() {
+                out.push((format!("{at}/0"), x.clone()));
+            }
+        }
+        Value::Array(a) => {
+            for (i, x) in a.iter().take(2).enumerate() {
+                leaves(x, &format!("{at}/{i}"), out);
+            }
+        }
+        _ => out.push((at.to_string(), v.clone())),
+    }
+}
+
+/// The replacement values tried for a leaf.
+fn mutations(v: &Value) -> Vec<Value> {
+    match v {
+        Value::Number(_) => [0.0, -1.0, 1e300, -1e300, 1e-300].iter().map(|&x| serde_json::json!(x)).collect(),
+        Value::String(_) => vec![serde_json::json!("bogus"), serde_json::json!("")],
+        Value::Array(a) => vec![serde_json::json!([]), Value::Array(vec![serde_json::json!(1e300); a.len()])],
+        _ => vec![],
+    }
+}
+
+/// Every mutation of `base` as (pointer, value, mutated text).
+fn cases(base: &Value) -> Vec<(String, Value, String)> {
+    let mut ls = Vec::new();
+    leaves(base, "", &mut ls);
+    let mut out = Vec::new();
+    for (ptr, v) in ls {
+        for nv in mutations(&v) {
+            let mut m = base.clone();
+            *m.pointer_mut(&ptr).expect("pointer of a leaf") = nv.clone();
+            out.push((ptr.clone(), nv, serde_json::to_string(&m).expect("serialise")));
+        }
+    }
+    out
+}
+
+fn read(rel: &str) -> Value {
+    serde_json::from_str(&std::fs::read_to_string(common::repo_file(rel)).expect("read")).expect("json")
+}
+
+/// Checks one model/scenario/maps combination; returns what went wrong, if anything.
+fn check(what: &str, model: &str, scenario: &str, dir: &Path) -> Option<String> {
+    let outcome = catch_unwind(AssertUnwindSafe(|| -> Result<(), String> {
+        let short = |issues: &[dieselsim::error::Issue]| {
+            for i in issues {
+                if i.message.len() > 250 {
+                    return Err(format!("message of {} characters: {i}", i.message.len()));
+                }
+            }
+            Ok(())
+        };
+        let m = match config::model_from_str(model, "fuzz") {
+            Ok(m) => m,
+            Err(e) => return short(&e.issues),
+        };
+        let mut s = match config::scenario_from_str(scenario, "fuzz") {
+            Ok(s) => s,
+            Err(e) => return short(&e.issues),
+        };
+        s.duration_s = s.duration_s.min(0.02);
+        let mut sim = match Simulation::new(&m, &s, Some(dir)) {
+            Ok(sim) => sim,
+            Err(e) => return short(&e.issues),
+        };
+        sim.steady.max_cycles = sim.steady.max_cycles.min(3);
+        let _ = sim.run();
+        Ok(())
+    }));
+    match outcome {
+        Ok(Ok(())) => None,
+        Ok(Err(e)) => Some(format!("{what}: {e}")),
+        Err(_) => Some(format!("{what}: panicked")),
+    }
+}
+
+#[test]
+fn every_field_set_to_an_extreme_is_rejected_cleanly_or_runs() {
+    let model = read("models/mwm_tbrhs518s.json");
+    let scenario = read("scenarios/diag_load_10_50_1180rpm.json");
+    let (model_text, scen_text) = (model.to_string(), scenario.to_string());
+    let models = common::repo_file("models");
+    let mut problems = Vec::new();
+    let mut n = 0;
+    for (ptr, v, text) in cases(&model) {
+        n += 1;
+        problems.extend(check(&format!("model {ptr} = {v}"), &text, &scen_text, &models));
+    }
+    for (ptr, v, text) in cases(&scenario) {
+        n += 1;
+        problems.extend(check(&format!("scenario {ptr} = {v}"), &model_text, &text, &models));
+    }
+    // The maps are files beside the model: each mutation in a folder of its own.
+    let dir = std::env::temp_dir().join(format!("dieselsim_fuzz_maps_{}", std::process::id()));
+    std::fs::create_dir_all(dir.join("maps")).expect("tmp dir");
+    let names = ["kkk_m4b_compressor.json", "kkk_m4b_turbine.json"];
+    let maps: Vec<Value> = names.iter().map(|f| read(&format!("models/maps/{f}"))).collect();
+    for (k, name) in names.iter().enumerate() {
+        for (ptr, v, text) in cases(&maps[k]) {
+            n += 1;
+            for (j, other) in names.iter().enumerate() {
+                let t = if j == k { text.clone() } else { maps[j].to_string() };
+                std::fs::write(dir.join("maps").join(other), t).expect("write map");
+            }
+            problems.extend(check(&format!("{name} {ptr} = {v}"), &model_text, &scen_text, &dir));
+        }
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+    eprintln!("{n} mutated inputs checked");
+    assert!(n > 600, "only {n} cases: the walk over the files broke");
+    assert!(problems.is_empty(), "{} of {n}:\n{}", problems.len(), problems.join("\n"));
+}
