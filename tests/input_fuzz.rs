@@ -138,3 +138,36 @@ fn every_field_set_to_an_extreme_is_rejected_cleanly_or_runs() {
     assert!(n > 600, "only {n} cases: the walk over the files broke");
     assert!(problems.is_empty(), "{} of {n}:\n{}", problems.len(), problems.join("\n"));
 }
+
+/// The same for the switchable mechanisms (every one on, at the middle of its bounds; the
+/// injector imbalance on cylinder 1) and the spray coupling, which the shipped model leaves
+/// off: each of their parameters set in turn to the extremes.
+#[test]
+fn every_mechanism_parameter_set_to_an_extreme_is_rejected_cleanly_or_runs() {
+    let mut m = config::default_model();
+    for spec in dieselsim::mechanisms::CATALOGUE {
+        let values: Vec<f64> =
+            spec.params.iter().map(|p| if p.key == "cylinder" { 1.0 } else { 0.5 * (p.lo + p.hi) }).collect();
+        m = dieselsim::diagnose::apply::with_mechanism(&m, spec.name, &values).expect("mechanism applies");
+    }
+    m.combustion.whitehouse_way.spray_coupling = Some(config::model::SprayCouplingCfg {
+        smd_exponent: 2.5,
+        reference_fuel_mg: 188.7,
+        reference_density_kg_m3: 25.05,
+    });
+    let model = serde_json::to_value(&m).expect("serialise");
+    let scen_text = read("scenarios/diag_load_10_50_1180rpm.json").to_string();
+    let models = common::repo_file("models");
+    assert_eq!(check("base", &model.to_string(), &scen_text, &models), None, "the base case must be valid");
+    let mut problems = Vec::new();
+    let mut n = 0;
+    for (ptr, v, text) in cases(&model) {
+        if ptr.starts_with("/mechanisms/") || ptr.starts_with("/combustion/whitehouse_way/spray_coupling/") {
+            n += 1;
+            problems.extend(check(&format!("model {ptr} = {v}"), &text, &scen_text, &models));
+        }
+    }
+    eprintln!("{n} mutated mechanism parameters checked");
+    assert!(n > 100, "only {n} cases");
+    assert!(problems.is_empty(), "{} of {n}:\n{}", problems.len(), problems.join("\n"));
+}

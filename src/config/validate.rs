@@ -444,7 +444,7 @@ fn check_catalogue_bounds(c: &mut Checker, m: &ModelConfig) {
         if ii.cylinder.fract() != 0.0 || ii.cylinder < 1.0 || ii.cylinder > n {
             c.push(
                 "mechanisms.injector_imbalance.cylinder",
-                format!("{} is not a cylinder: expected a whole number from 1 to {n}", ii.cylinder),
+                format!("{} is not a cylinder: expected a whole number from 1 to {n}", Num(ii.cylinder)),
             );
         }
     }
