@@ -184,7 +184,7 @@ fn unwritable_output_folder_fails_before_the_run() {
 fn bad_spray_coupling_is_named() {
     let text = model_text().replace(
         "\"act_temp_k\": 7800.0",
-        "\"act_temp_k\": 7800.0, \"spray_coupling\": { \"smd_exponent\": 9.0, \"reference_fuel_mg\": 188.7, \"reference_density_kg_m3\": -1.0 }",
+        "\"act_temp_k\": 7800.0, \"spray_coupling\": { \"smd_exponent\": 9.0, \"reference_fuel_mg\": 188.7, \"reference_density_kg_m3\": -1.0, \"reference_speed_rpm\": 1250.0 }",
     );
     let msg = model_error(&text);
     assert!(msg.contains("combustion.whitehouse_way.spray_coupling.smd_exponent: 9 is out of range"), "{msg}");

@@ -154,6 +154,7 @@ fn every_mechanism_parameter_set_to_an_extreme_is_rejected_cleanly_or_runs() {
         smd_exponent: 2.5,
         reference_fuel_mg: 188.7,
         reference_density_kg_m3: 25.05,
+        reference_speed_rpm: 1250.0,
     });
     let model = serde_json::to_value(&m).expect("serialise");
     let scen_text = read("scenarios/diag_load_10_50_1180rpm.json").to_string();

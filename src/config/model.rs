@@ -433,6 +433,8 @@ pub struct SprayCouplingCfg {
     pub reference_fuel_mg: f64,
     /// Gas density in the injection chamber at the reference SOI [kg/m³].
     pub reference_density_kg_m3: f64,
+    /// Engine speed of the reference injection [rpm].
+    pub reference_speed_rpm: f64,
 }
 
 /// Watson double-Wiebe constants.

@@ -252,6 +252,7 @@ pub fn validate_model(m: &ModelConfig) -> Vec<Issue> {
             1000.0,
             "a gas density in kg/m³",
         );
+        c.range(&format!("{p}.reference_speed_rpm"), sc.reference_speed_rpm, 0.0, 20000.0, "an engine speed in rpm");
     }
     c.range("combustion.watson.duration_deg", cb.watson.duration_deg, 5.0, 300.0, "a combustion duration in °CA");
     c.range("combustion.watson.a", cb.watson.a, 0.0, 2.0, "a constant");

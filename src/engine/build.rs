@@ -305,20 +305,25 @@ fn ignition_delay(c: &crate::config::model::IgnitionDelayCfg) -> IgnitionDelay {
 
 /// NTUA's spray-quality coupling of the Whitehouse–Way preparation constant (physics.md
 /// §5.1, §5.4): `K = K_ref (SMD_ref/SMD)^n`, SMD by Hiroyasu & Kadota from the injection's
-/// fuel and the injection chamber's gas density at SOI ([`Engine::preparation_factor`]).
+/// fuel, the injection chamber's gas density and the engine speed at SOI
+/// ([`Engine::preparation_factor`]).
 #[derive(Clone, Debug)]
 pub struct SprayCoupling {
     /// Exponent n [-].
     pub exponent: f64,
     /// SMD of the reference injection [m].
     pub smd_ref_m: f64,
+    /// Engine speed of the reference injection [rad/s].
+    pub omega_ref: f64,
     /// The SMD correlation (pintle nozzle).
     pub hk: HiroyasuKadota,
 }
 
-/// Mean injection pressure drop in the SMD [Pa]. The injection rate per crank angle is the
-/// same at every injection (duration ∝ fuel), so the pressure drop is too, and it cancels in
-/// SMD_ref/SMD: its value does not matter (25 MPa, physics.md §5.4's check value).
+/// Mean injection pressure drop of the reference injection in the SMD [Pa]. The injection
+/// rate per crank angle is the same at every injection (duration ∝ fuel), so the rate in time
+/// is ∝ ω and the nozzle's pressure drop (ṁ ∝ sqrt(Δp)) ∝ ω²: Δp = Δp_ref (ω/ω_ref)². Only
+/// that ratio enters SMD_ref/SMD, so Δp_ref's value does not matter (25 MPa, physics.md §5.4's
+/// check value).
 pub const SPRAY_DP_PA: f64 = 25e6;
 /// Fuel density for the SMD's fuel volume [kg/m³] (diesel; cancels in SMD_ref/SMD as well).
 pub const FUEL_DENSITY_KG_M3: f64 = 840.0;
@@ -330,7 +335,7 @@ impl SprayCoupling {
         let hk = HiroyasuKadota { a_um: HiroyasuKadota::A_PINTLE };
         let smd_ref_m =
             hk.smd_m(SPRAY_DP_PA, c.reference_density_kg_m3, c.reference_fuel_mg * 1e-6 / FUEL_DENSITY_KG_M3);
-        Self { exponent: c.smd_exponent, smd_ref_m, hk }
+        Self { exponent: c.smd_exponent, smd_ref_m, omega_ref: rpm_to_rad_s(c.reference_speed_rpm), hk }
     }
 }
 

@@ -122,15 +122,16 @@ impl Engine {
     }
 
     /// Whitehouse–Way preparation-constant factor K/K_ref [-] of an injection of `fuel` [kg]
-    /// into gas of density `rho` [kg/m³] (the injection chamber at SOI): NTUA's
-    /// `(SMD_ref/SMD)^n` with SMD = A Δp^−0.135 ρ^0.121 V_f^0.131 (Hiroyasu & Kadota; physics.md
-    /// §5.1, §5.4; the constant Δp and fuel density cancel, so K/K_ref =
-    /// (ρ_ref/ρ)^(0.121 n) (m_f,ref/m_f)^(0.131 n)). 1 without the `spray_coupling` block
-    /// or for no fuel.
-    pub fn preparation_factor(&self, fuel: f64, rho: f64) -> f64 {
+    /// into gas of density `rho` [kg/m³] (the injection chamber at SOI) at engine speed
+    /// `omega` [rad/s]: NTUA's `(SMD_ref/SMD)^n` with SMD = A Δp^−0.135 ρ^0.121 V_f^0.131
+    /// (Hiroyasu & Kadota; physics.md §5.1, §5.4) and Δp ∝ ω² ([`super::build::SPRAY_DP_PA`]);
+    /// the fuel density cancels, so K/K_ref = (ω/ω_ref)^(0.27 n) (ρ_ref/ρ)^(0.121 n)
+    /// (m_f,ref/m_f)^(0.131 n). 1 without the `spray_coupling` block or for no fuel.
+    pub fn preparation_factor(&self, fuel: f64, rho: f64, omega: f64) -> f64 {
         match &self.spray {
             Some(s) if fuel > 0.0 => {
-                let smd = s.hk.smd_m(super::build::SPRAY_DP_PA, rho, fuel / super::build::FUEL_DENSITY_KG_M3);
+                let dp = super::build::SPRAY_DP_PA * (omega / s.omega_ref).powi(2);
+                let smd = s.hk.smd_m(dp, rho, fuel / super::build::FUEL_DENSITY_KG_M3);
                 crate::physics::combustion::preparation_k_factor(s.smd_ref_m, smd, s.exponent)
             }
             _ => 1.0,
@@ -397,30 +398,34 @@ mod tests {
             smd_exponent: n,
             reference_fuel_mg: 188.7,
             reference_density_kg_m3: 25.05,
+            reference_speed_rpm: 1250.0,
         });
         Engine::build(&m, None).unwrap()
     }
 
     #[test]
     fn spray_coupling_scales_preparation_as_the_smd_to_the_minus_n() {
-        let (m_ref, rho_ref) = (188.7e-6, 25.05);
+        let (m_ref, rho_ref, w_ref) = (188.7e-6, 25.05, rpm_to_rad_s(1250.0));
         // Off (the shipped model): 1 at any injection.
-        assert_eq!(engine().preparation_factor(60e-6, 16.5), 1.0);
+        assert_eq!(engine().preparation_factor(60e-6, 16.5, w_ref), 1.0);
         let e = engine_with_spray(2.5);
         // 1 at the reference injection; 1 without fuel.
-        assert!((e.preparation_factor(m_ref, rho_ref) - 1.0).abs() < 1e-12);
-        assert_eq!(e.preparation_factor(0.0, rho_ref), 1.0);
-        // Elsewhere (ρ_ref/ρ)^(0.121 n) (m_ref/m)^(0.131 n): Hiroyasu–Kadota's exponents,
-        // the constant injection pressure and fuel density cancelling. The MWM's 25 % load
-        // point at 1250 rpm (58 mg into 16.5 kg/m³): 1.67, preparation faster.
-        for (m_f, rho) in [(58e-6, 16.5), (189.6e-6, 14.05), (20e-6, 30.0)] {
-            let expect = (rho_ref / rho).powf(0.121 * 2.5) * (m_ref / m_f).powf(0.131 * 2.5);
-            let k = e.preparation_factor(m_f, rho);
-            assert!((k - expect).abs() < 1e-12 * expect, "{m_f} kg into {rho} kg/m³: {k} vs {expect}");
+        assert!((e.preparation_factor(m_ref, rho_ref, w_ref) - 1.0).abs() < 1e-12);
+        assert_eq!(e.preparation_factor(0.0, rho_ref, w_ref), 1.0);
+        // Elsewhere (ω/ω_ref)^(0.27 n) (ρ_ref/ρ)^(0.121 n) (m_ref/m)^(0.131 n): Hiroyasu–
+        // Kadota's exponents with Δp ∝ ω² (constant rate per crank angle), the fuel density
+        // cancelling. The MWM's 25 % load point at 1250 rpm (58 mg into 16.5 kg/m³): 1.67,
+        // preparation faster.
+        for (m_f, rho, n_rpm) in [(58e-6, 16.5, 1250.0), (189.6e-6, 14.05, 1000.0), (20e-6, 30.0, 1500.0)] {
+            let w = rpm_to_rad_s(n_rpm);
+            let expect =
+                (w / w_ref).powf(0.27 * 2.5) * (rho_ref / rho).powf(0.121 * 2.5) * (m_ref / m_f).powf(0.131 * 2.5);
+            let k = e.preparation_factor(m_f, rho, w);
+            assert!((k - expect).abs() < 1e-12 * expect, "{m_f} kg into {rho} kg/m³ at {n_rpm} rpm: {k} vs {expect}");
         }
-        assert!((e.preparation_factor(58e-6, 16.5) - 1.67).abs() < 0.01);
+        assert!((e.preparation_factor(58e-6, 16.5, w_ref) - 1.67).abs() < 0.01);
         // n = 0 is the neutral value: no coupling.
-        assert!((engine_with_spray(0.0).preparation_factor(58e-6, 16.5) - 1.0).abs() < 1e-15);
+        assert!((engine_with_spray(0.0).preparation_factor(58e-6, 16.5, 1.3 * w_ref) - 1.0).abs() < 1e-15);
     }
 
     #[test]

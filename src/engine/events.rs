@@ -352,7 +352,7 @@ impl Modes {
                     } else {
                         y[o + cyl::MC + vol::M] / engine.main_volume(c, theta)
                     };
-                    m.k_prep_factor = engine.preparation_factor(fuel, rho);
+                    m.k_prep_factor = engine.preparation_factor(fuel, rho, omega);
                 }
                 m.ign_active = fuel > 0.0;
                 m.burning = false;
@@ -408,6 +408,7 @@ mod tests {
             smd_exponent: 2.5,
             reference_fuel_mg: 188.7,
             reference_density_kg_m3: 25.05,
+            reference_speed_rpm: 1250.0,
         });
         let e = Engine::build(&model, None).unwrap();
         for (engine, coupled) in [(&plain, false), (&e, true)] {
@@ -421,7 +422,7 @@ mod tests {
             m.fire(engine, 1, EventKind::Soi, soi, &mut y);
             let k = m.cyl[1].k_prep_factor;
             if coupled {
-                let expect = engine.preparation_factor(m.cyl[1].fuel_cycle, 16.5);
+                let expect = engine.preparation_factor(m.cyl[1].fuel_cycle, 16.5, 125.7);
                 assert!(m.cyl[1].fuel_cycle > 0.0 && expect > 1.0, "{expect}");
                 assert_eq!(k, expect);
             } else {
