@@ -64,7 +64,7 @@ pub enum SimError {
         "solver failed at t = {t_s:.6} s, crank angle {crank_deg:.3} °CA (cycle {cycle}, {cycle_deg:.2} °CA into it); state most likely at fault: {component} = {value:.6e}; cause: {cause}"
     )]
     Solver {
-        /// Simulated time [s].
+        /// Simulated time \[s\].
         t_s: f64,
         /// Unwrapped crank angle [°].
         crank_deg: f64,

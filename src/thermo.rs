@@ -530,7 +530,7 @@ impl GasModel {
     }
 
     /// Mixture isobaric specific heat cp(T, x) = Σ Y_i(x) cp_i(T) [J/(kg K)] (physics.md §1.2),
-    /// by the mixture polynomial ([`MixPoly`]).
+    /// by the mixture polynomial (`MixPoly`).
     pub fn cp<S: Scalar>(&self, t: S, x: S) -> S {
         let m = self.mix_range(t.re());
         let c = |k: usize| x * m.slope.cp[k] + m.air.cp[k];

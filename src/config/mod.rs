@@ -1,7 +1,7 @@
 //! Loading and validating the input files.
 //!
 //! Syntax and type errors come from serde with the JSON path of the field
-//! (`serde_path_to_error`); semantic checks ([`validate`]) report every problem at once,
+//! (`serde_path_to_error`); semantic checks (`validate`) report every problem at once,
 //! each with its path, its value and what was expected.
 
 pub mod model;

@@ -2,7 +2,7 @@
 //!
 //! Keys that are not SI carry their unit (`bore_mm`, `ivo_deg_btdc`); unknown keys are
 //! rejected (`deny_unknown_fields` on every struct). Semantic checks live in
-//! [`super::validate`], which reports every problem with its JSON path.
+//! `super::validate`, which reports every problem with its JSON path.
 
 use serde::{Deserialize, Serialize};
 
@@ -132,7 +132,7 @@ macro_rules! mechanism_block {
 mechanism_block!(
     /// `brake_load_lag`.
     BrakeLoadLagCfg {
-        /// Added fill time constant [s].
+        /// Added fill time constant \[s\].
         extra_lag_s
     }
 );
@@ -183,7 +183,7 @@ mechanism_block!(
 mechanism_block!(
     /// `blowby`.
     BlowbyCfg {
-        /// Equivalent leak area C_d·A per cylinder [mm²].
+        /// Equivalent leak area C_d·A per cylinder \[mm²\].
         area_mm2
     }
 );
@@ -204,14 +204,14 @@ mechanism_block!(
 mechanism_block!(
     /// `pressure_pegging_offset`.
     PressurePeggingOffsetCfg {
-        /// Added constant [bar].
+        /// Added constant \[bar\].
         offset_bar
     }
 );
 mechanism_block!(
     /// `sensor_lag`.
     SensorLagCfg {
-        /// Boost-sensor time constant [s].
+        /// Boost-sensor time constant \[s\].
         time_constant_s
     }
 );
@@ -224,7 +224,7 @@ pub struct TransientFrictionCfg {
     pub c: f64,
     /// Normalising acceleration α_max [rad/s²].
     pub alpha_max_rad_s2: f64,
-    /// Time constant of the acceleration filter [s].
+    /// Time constant of the acceleration filter \[s\].
     pub filter_time_s: f64,
 }
 
@@ -247,7 +247,7 @@ pub struct TransientCompressorCfg {
     pub c: f64,
     /// Normalising turbocharger acceleration [rad/s²].
     pub accel_max_rad_s2: f64,
-    /// Time constant of the acceleration filter [s].
+    /// Time constant of the acceleration filter \[s\].
     pub filter_time_s: f64,
 }
 
@@ -255,7 +255,7 @@ pub struct TransientCompressorCfg {
 #[derive(Deserialize, Serialize, Clone, Debug)]
 #[serde(deny_unknown_fields)]
 pub struct AftercoolerInertiaCfg {
-    /// Time constant of the outlet temperature [s].
+    /// Time constant of the outlet temperature \[s\].
     pub time_constant_s: f64,
 }
 
@@ -267,15 +267,15 @@ pub struct CylindersCfg {
     pub n_cylinders: usize,
     /// Firing order, 1-based cylinder numbers; equal spacing of 720°/n.
     pub firing_order: Vec<usize>,
-    /// Bore [mm].
+    /// Bore \[mm\].
     pub bore_mm: f64,
-    /// Stroke [mm].
+    /// Stroke \[mm\].
     pub stroke_mm: f64,
-    /// Connecting-rod length, centre to centre [mm].
+    /// Connecting-rod length, centre to centre \[mm\].
     pub conrod_mm: f64,
     /// Geometric compression ratio (total clearance volume incl. prechamber).
     pub compression_ratio: f64,
-    /// Reciprocating mass per cylinder (piston, rings, pin, share of rod) [kg].
+    /// Reciprocating mass per cylinder (piston, rings, pin, share of rod) \[kg\].
     pub reciprocating_mass_kg: f64,
     /// Cylinder-head fire-deck area as a multiple of the piston area.
     pub head_area_factor: f64,
@@ -289,11 +289,11 @@ pub struct CylindersCfg {
 pub struct PrechamberCfg {
     /// Prechamber volume as a fraction of the total clearance volume.
     pub volume_fraction: f64,
-    /// Throat (total) flow area [mm²].
+    /// Throat (total) flow area \[mm²\].
     pub throat_area_mm2: f64,
     /// Throat discharge coefficient.
     pub throat_cd: f64,
-    /// Prechamber wall area [cm²].
+    /// Prechamber wall area \[cm²\].
     pub wall_area_cm2: f64,
 }
 
@@ -315,9 +315,9 @@ pub struct IntakeValveCfg {
     pub ivo_deg_btdc: f64,
     /// Closing after BDC [°CA].
     pub ivc_deg_abdc: f64,
-    /// Valve head diameter [mm].
+    /// Valve head diameter \[mm\].
     pub diameter_mm: f64,
-    /// Maximum lift [mm].
+    /// Maximum lift \[mm\].
     pub max_lift_mm: f64,
     /// Discharge coefficient on the curtain area.
     pub cd: f64,
@@ -333,9 +333,9 @@ pub struct ExhaustValveCfg {
     pub evo_deg_bbdc: f64,
     /// Closing after TDC (gas-exchange TDC) [°CA].
     pub evc_deg_atdc: f64,
-    /// Valve head diameter [mm].
+    /// Valve head diameter \[mm\].
     pub diameter_mm: f64,
-    /// Maximum lift [mm].
+    /// Maximum lift \[mm\].
     pub max_lift_mm: f64,
     /// Discharge coefficient on the curtain area.
     pub cd: f64,
@@ -363,7 +363,7 @@ pub struct InjectionCfg {
     pub soi_deg_btdc: f64,
     /// Speed advance of the start of injection [°CA per 1000 rpm above the reference speed].
     pub advance_deg_per_1000rpm: f64,
-    /// Reference speed of `soi_deg_btdc` [rpm].
+    /// Reference speed of `soi_deg_btdc` \[rpm\].
     pub reference_speed_rpm: f64,
     /// Injection duration at the reference fuel quantity [°CA].
     pub duration_deg_at_reference: f64,
@@ -382,9 +382,9 @@ pub struct InjectionCfg {
 pub struct PumpCfg {
     /// Rack positions of the table, increasing [% of full travel].
     pub rack_pct: Vec<f64>,
-    /// Engine speeds of the table, increasing [rpm].
+    /// Engine speeds of the table, increasing \[rpm\].
     pub speed_rpm: Vec<f64>,
-    /// Fuel per stroke, one row per rack position, one column per speed [mg].
+    /// Fuel per stroke, one row per rack position, one column per speed \[mg\].
     pub fuel_mg_per_stroke: Vec<Vec<f64>>,
 }
 
@@ -410,11 +410,11 @@ pub struct WhitehouseWayCfg {
     pub k_prep: f64,
     /// Exponent x of unprepared fuel.
     pub x_exp: f64,
-    /// Exponent m of the oxygen partial pressure [bar].
+    /// Exponent m of the oxygen partial pressure \[bar\].
     pub o2_exp: f64,
     /// Reaction constant K' [K^0.5·rpm·s⁻¹·bar⁻¹] (calibrated).
     pub k_react: f64,
-    /// Activation temperature [K].
+    /// Activation temperature \[K\].
     pub act_temp_k: f64,
     /// NTUA's spray-quality coupling of the preparation constant (physics.md §5.1, §5.4):
     /// `K = K_ref (SMD_ref/SMD)^n`, SMD by Hiroyasu & Kadota at each injection. Absent:
@@ -429,11 +429,11 @@ pub struct WhitehouseWayCfg {
 pub struct SprayCouplingCfg {
     /// Exponent n of `(SMD_ref/SMD)^n` [-] (2.5 per the source papers).
     pub smd_exponent: f64,
-    /// Fuel per stroke of the reference injection [mg].
+    /// Fuel per stroke of the reference injection \[mg\].
     pub reference_fuel_mg: f64,
     /// Gas density in the injection chamber at the reference SOI [kg/m³].
     pub reference_density_kg_m3: f64,
-    /// Engine speed of the reference injection [rpm].
+    /// Engine speed of the reference injection \[rpm\].
     pub reference_speed_rpm: f64,
 }
 
@@ -479,7 +479,7 @@ pub struct HeatTransferCfg {
     pub multiplier: f64,
     /// Further multiplier on the prechamber coefficient only (IDI; 1 when absent). The
     /// prechamber velocity scale max(S̄p, |u_throat|) is common practice, not a measured law
-    /// (physics.md §6.1 [F]), so its level is calibrated separately from the main chamber's.
+    /// (physics.md §6.1 \[F\]), so its level is calibrated separately from the main chamber's.
     #[serde(default = "one")]
     pub prechamber_multiplier: f64,
 }
@@ -506,7 +506,7 @@ pub struct WallsCfg {
 #[derive(Deserialize, Serialize, Clone, Debug)]
 #[serde(deny_unknown_fields)]
 pub struct WallCfg {
-    /// Thickness [mm].
+    /// Thickness \[mm\].
     pub thickness_mm: f64,
     /// Thermal conductivity [W/m/K].
     pub conductivity_w_mk: f64,
@@ -522,7 +522,7 @@ pub struct WallCfg {
 #[derive(Deserialize, Serialize, Clone, Debug)]
 #[serde(deny_unknown_fields)]
 pub struct PlenumCfg {
-    /// Volume [L].
+    /// Volume \[L\].
     pub volume_l: f64,
 }
 
@@ -530,13 +530,13 @@ pub struct PlenumCfg {
 #[derive(Deserialize, Serialize, Clone, Debug)]
 #[serde(deny_unknown_fields)]
 pub struct ExhaustCfg {
-    /// Volume of each branch [L].
+    /// Volume of each branch \[L\].
     pub branch_volume_l: f64,
     /// Cylinders (1-based) feeding each branch.
     pub branches: Vec<Vec<usize>>,
     /// Wall heat-loss conductance of each branch, hA [W/K].
     pub wall_conductance_w_k: f64,
-    /// Temperature of the manifold wall surroundings [K].
+    /// Temperature of the manifold wall surroundings \[K\].
     pub wall_temperature_k: f64,
 }
 
@@ -558,11 +558,11 @@ pub struct TurboCfg {
     pub turbine_efficiency_scale: f64,
     /// Multiplier on compressor flow (calibration).
     pub compressor_flow_scale: f64,
-    /// Air-filter pressure loss [bar].
+    /// Air-filter pressure loss \[bar\].
     pub filter_dp_bar: f64,
-    /// Exhaust back pressure above ambient at the turbine outlet [bar].
+    /// Exhaust back pressure above ambient at the turbine outlet \[bar\].
     pub exhaust_backpressure_bar: f64,
-    /// Lowest turbocharger speed used in the torque balance [rpm].
+    /// Lowest turbocharger speed used in the torque balance \[rpm\].
     pub min_speed_rpm: f64,
 }
 
@@ -570,7 +570,7 @@ pub struct TurboCfg {
 #[derive(Deserialize, Serialize, Clone, Debug)]
 #[serde(deny_unknown_fields)]
 pub struct AftercoolerCfg {
-    /// Hot-side volume between compressor and cooler core [L].
+    /// Hot-side volume between compressor and cooler core \[L\].
     pub volume_l: f64,
     /// Effectiveness at zero flow.
     pub effectiveness_low_flow: f64,
@@ -578,9 +578,9 @@ pub struct AftercoolerCfg {
     pub effectiveness_ref_flow: f64,
     /// Reference charge-air flow [kg/s].
     pub reference_flow_kg_s: f64,
-    /// Pressure drop at the reference flow [bar].
+    /// Pressure drop at the reference flow \[bar\].
     pub pressure_drop_bar_at_ref: f64,
-    /// Cooling-water temperature [K].
+    /// Cooling-water temperature \[K\].
     pub water_temperature_k: f64,
 }
 
@@ -590,9 +590,9 @@ pub struct AftercoolerCfg {
 pub struct FrictionCfg {
     /// `rezeka_henein` (instantaneous, per °CA) or `mean_fmep`.
     pub model: String,
-    /// Mean fmep at the reference point used to set the constants [bar].
+    /// Mean fmep at the reference point used to set the constants \[bar\].
     pub fmep_ref_bar: f64,
-    /// Reference speed of `fmep_ref_bar` [rpm].
+    /// Reference speed of `fmep_ref_bar` \[rpm\].
     pub reference_speed_rpm: f64,
     /// Speed dependence of the mean fmep: fmep = fmep_ref + k (N − N_ref) [bar per 1000 rpm].
     pub fmep_slope_bar_per_1000rpm: f64,
@@ -630,9 +630,9 @@ pub struct BrakeCfg {
     pub c1_nm: f64,
     /// Speed exponent s (2 for a hydraulic brake).
     pub speed_exponent: f64,
-    /// Time constant of the brake's water fill that lags the lever [s].
+    /// Time constant of the brake's water fill that lags the lever \[s\].
     pub fill_time_constant_s: f64,
-    /// Full-load torque curve defining "load %": speeds [rpm].
+    /// Full-load torque curve defining "load %": speeds \[rpm\].
     pub full_load_speed_rpm: Vec<f64>,
     /// Full-load torque at those speeds [N m].
     pub full_load_torque_nm: Vec<f64>,

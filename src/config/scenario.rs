@@ -14,7 +14,7 @@ pub struct ScenarioConfig {
     /// Free text.
     #[serde(default)]
     pub description: String,
-    /// Simulated time after the steady start [s].
+    /// Simulated time after the steady start \[s\].
     pub duration_s: f64,
     /// Operating point the transient starts from (found by the steady-state solver).
     pub initial: InitialCfg,
@@ -25,7 +25,7 @@ pub struct ScenarioConfig {
     pub lever_schedule: Vec<LeverPoint>,
     /// Ambient air.
     pub ambient: AmbientCfg,
-    /// Engine coolant temperature [K].
+    /// Engine coolant temperature \[K\].
     pub coolant_temperature_k: f64,
     /// Lubricating oil.
     pub oil: OilCfg,
@@ -35,7 +35,7 @@ pub struct ScenarioConfig {
 #[derive(Deserialize, Serialize, Clone, Debug)]
 #[serde(deny_unknown_fields)]
 pub struct InitialCfg {
-    /// Engine speed [rpm].
+    /// Engine speed \[rpm\].
     pub speed_rpm: f64,
     /// Brake load [% of full-load torque at this speed].
     pub load_pct: f64,
@@ -45,7 +45,7 @@ pub struct InitialCfg {
 #[derive(Deserialize, Serialize, Clone, Debug)]
 #[serde(deny_unknown_fields)]
 pub struct LoadPoint {
-    /// Time from the start of the transient [s].
+    /// Time from the start of the transient \[s\].
     pub t_s: f64,
     /// Load demand [% of full-load torque at the initial speed].
     pub load_pct: f64,
@@ -55,9 +55,9 @@ pub struct LoadPoint {
 #[derive(Deserialize, Serialize, Clone, Debug)]
 #[serde(deny_unknown_fields)]
 pub struct LeverPoint {
-    /// Time from the start of the transient [s].
+    /// Time from the start of the transient \[s\].
     pub t_s: f64,
-    /// Change of the governor speed setting from its steady value [rpm].
+    /// Change of the governor speed setting from its steady value \[rpm\].
     pub speed_setting_change_rpm: f64,
 }
 
@@ -65,9 +65,9 @@ pub struct LeverPoint {
 #[derive(Deserialize, Serialize, Clone, Debug)]
 #[serde(deny_unknown_fields)]
 pub struct AmbientCfg {
-    /// Pressure [bar].
+    /// Pressure \[bar\].
     pub p_bar: f64,
-    /// Temperature [K].
+    /// Temperature \[K\].
     pub temperature_k: f64,
 }
 

@@ -79,7 +79,7 @@ pub struct ChannelError {
     pub bias: f64,
     /// Largest |simulated − measured|.
     pub worst: f64,
-    /// Time of the worst error [s].
+    /// Time of the worst error \[s\].
     pub worst_t_s: f64,
     /// Noise σ estimated from the data.
     pub noise: f64,

@@ -48,7 +48,7 @@ pub struct Concentration {
     /// 30° windows of each cylinder's own cycle (start ° after its firing TDC, RMS of the
     /// pressure residual in σ), largest first.
     pub pressure_windows: Vec<(f64, f64)>,
-    /// Pressure RMSE per cylinder [bar].
+    /// Pressure RMSE per cylinder \[bar\].
     pub per_cylinder_rmse_bar: Vec<(usize, f64)>,
     /// Share of χ² per channel.
     pub chi2_share: BTreeMap<String, f64>,
@@ -100,7 +100,7 @@ pub struct Report {
     pub gain: Gain,
     /// Engine simulations run.
     pub simulations: usize,
-    /// Wall time [s].
+    /// Wall time \[s\].
     pub wall_time_s: f64,
 }
 

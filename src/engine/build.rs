@@ -18,7 +18,7 @@ use crate::units::{bar, deg, rpm_to_rad_s};
 use std::f64::consts::PI;
 use std::path::Path;
 
-/// Event angles relative to a cylinder's firing TDC [rad], each in [0, 4π).
+/// Event angles relative to a cylinder's firing TDC \[rad\], each in [0, 4π).
 #[derive(Clone, Debug)]
 pub struct EventAngles {
     /// Intake opens.
@@ -40,16 +40,16 @@ pub struct Wall {
     pub sink_is_oil: bool,
 }
 
-/// Turbocharger constants [SI].
+/// Turbocharger constants \[SI\].
 #[derive(Clone, Debug)]
 pub struct TurboParams {
     /// Rotor inertia [kg m²].
     pub inertia: f64,
     /// Mechanical efficiency.
     pub mech_eff: f64,
-    /// Air-filter loss [Pa].
+    /// Air-filter loss \[Pa\].
     pub filter_dp: f64,
-    /// Exhaust back pressure above ambient [Pa].
+    /// Exhaust back pressure above ambient \[Pa\].
     pub backpressure: f64,
     /// Floor of the shaft speed in the torque balance [rad/s].
     pub min_omega: f64,
@@ -61,7 +61,7 @@ pub struct TurboParams {
     pub compressor_flow_scale: f64,
 }
 
-/// Aftercooler constants [SI].
+/// Aftercooler constants \[SI\].
 #[derive(Clone, Debug)]
 pub struct AftercoolerParams {
     /// Effectiveness at zero flow.
@@ -70,9 +70,9 @@ pub struct AftercoolerParams {
     pub eff_ref: f64,
     /// Reference flow [kg/s].
     pub mdot_ref: f64,
-    /// Flow constant C in ṁ = C sqrt(ρ) regRoot(Δp) [m²].
+    /// Flow constant C in ṁ = C sqrt(ρ) regRoot(Δp) \[m²\].
     pub flow_const: f64,
-    /// Water temperature [K].
+    /// Water temperature \[K\].
     pub t_water: f64,
 }
 
@@ -86,7 +86,7 @@ pub enum Friction {
     RezekaHenein(Box<RezekaHenein>),
     /// Mean fmep as a constant torque within the cycle: fmep(N) = fmep_ref + k (N − N_ref).
     MeanFmep {
-        /// fmep at the reference speed [Pa].
+        /// fmep at the reference speed \[Pa\].
         fmep_ref: f64,
         /// Slope [Pa per rad/s].
         slope: f64,
@@ -107,16 +107,16 @@ pub enum HeatModel {
 /// The switchable mechanisms, in SI.
 #[derive(Clone, Debug, Default)]
 pub struct Mechanisms {
-    /// Transient friction: factor and the acceleration filter time [s].
+    /// Transient friction: factor and the acceleration filter time \[s\].
     pub transient_friction: Option<(TransientFriction, f64)>,
     /// Friction sees the scenario's oil viscosity through μ_ref (μ/μ_ref)^s: Some(s), else
     /// the reference oil's.
     pub oil_viscosity_exponent: Option<f64>,
-    /// Blowby: equivalent leak area C_d·A per cylinder [m²] (0: none).
+    /// Blowby: equivalent leak area C_d·A per cylinder \[m²\] (0: none).
     pub blowby_cda: f64,
-    /// Transient compressor: (c, a_max [rad/s²], filter time [s]).
+    /// Transient compressor: (c, a_max [rad/s²], filter time \[s\]).
     pub transient_compressor: Option<(f64, f64, f64)>,
-    /// Aftercooler outlet-temperature time constant [s].
+    /// Aftercooler outlet-temperature time constant \[s\].
     pub aftercooler_tau: Option<f64>,
 }
 
@@ -138,25 +138,25 @@ pub struct Engine {
     pub n_cyl: usize,
     /// Slider-crank geometry.
     pub geom: CrankGeometry,
-    /// Crank angle of each cylinder's firing TDC [rad] (cylinder 1 at 0).
+    /// Crank angle of each cylinder's firing TDC \[rad\] (cylinder 1 at 0).
     pub phase: Vec<f64>,
     /// IDI (prechamber) engine.
     pub idi: bool,
-    /// Prechamber volume [m³] (0 for DI).
+    /// Prechamber volume \[m³\] (0 for DI).
     pub v_pc: f64,
-    /// Throat C_d·A [m²].
+    /// Throat C_d·A \[m²\].
     pub throat_cda: f64,
-    /// Prechamber wall area [m²].
+    /// Prechamber wall area \[m²\].
     pub pc_wall_area: f64,
-    /// Prechamber equivalent diameter [m].
+    /// Prechamber equivalent diameter \[m\].
     pub pc_diameter: f64,
-    /// Head heat-transfer area [m²].
+    /// Head heat-transfer area \[m²\].
     pub head_area: f64,
-    /// Piston heat-transfer area [m²].
+    /// Piston heat-transfer area \[m²\].
     pub piston_ht_area: f64,
-    /// Liner height exposed at TDC (clearance height) [m].
+    /// Liner height exposed at TDC (clearance height) \[m\].
     pub liner_land: f64,
-    /// Reciprocating mass [kg].
+    /// Reciprocating mass \[kg\].
     pub m_rec: f64,
     /// Intake valves.
     pub intake: ValveGeometry,
@@ -170,17 +170,17 @@ pub struct Engine {
     pub lhv: f64,
     /// Sensible enthalpy the fuel brings [J/kg] (0: liquid fuel at 298 K).
     pub fuel_enthalpy: f64,
-    /// SOI before TDC at the reference speed [rad].
+    /// SOI before TDC at the reference speed \[rad\].
     pub soi_btdc: f64,
     /// SOI advance [rad per rad/s].
     pub soi_advance: f64,
     /// Reference speed of the SOI [rad/s].
     pub soi_ref_omega: f64,
-    /// Injection duration at the reference fuel [rad].
+    /// Injection duration at the reference fuel \[rad\].
     pub inj_dur_ref: f64,
-    /// Reference fuel [kg].
+    /// Reference fuel \[kg\].
     pub inj_fuel_ref: f64,
-    /// Shortest injection [rad].
+    /// Shortest injection \[rad\].
     pub inj_dur_min: f64,
     /// Per-cylinder fuel multipliers.
     pub cyl_fuel_factor: Vec<f64>,
@@ -188,7 +188,7 @@ pub struct Engine {
     pub pump_rack: Vec<f64>,
     /// Pump map: speeds [rad/s].
     pub pump_omega: Vec<f64>,
-    /// Pump map: fuel per stroke [kg], row per rack.
+    /// Pump map: fuel per stroke \[kg\], row per rack.
     pub pump_fuel: Vec<Vec<f64>>,
     /// Combustion law.
     pub combustion: CombustionModel,
@@ -212,17 +212,17 @@ pub struct Engine {
     pub ht_pc_multiplier: f64,
     /// Walls: head, piston, liner, prechamber.
     pub walls: [Wall; 4],
-    /// Volumes [m³].
+    /// Volumes \[m³\].
     pub v_im: f64,
-    /// Aftercooler hot side [m³].
+    /// Aftercooler hot side \[m³\].
     pub v_cac: f64,
-    /// Each exhaust branch [m³].
+    /// Each exhaust branch \[m³\].
     pub v_exb: f64,
     /// Exhaust branch (0 or 1) of each cylinder.
     pub branch_of: Vec<usize>,
     /// Exhaust wall conductance [W/K].
     pub ex_wall_g: f64,
-    /// Exhaust wall temperature [K].
+    /// Exhaust wall temperature \[K\].
     pub ex_wall_t: f64,
     /// Compressor (map and calibration scale).
     pub compressor: Compressor,
@@ -247,7 +247,7 @@ pub struct Engine {
     pub smoke: SmokeParams,
     /// Load demand against transient time [%], set from the scenario.
     pub load: Schedule,
-    /// Governor setting change against transient time [rpm], set from the scenario.
+    /// Governor setting change against transient time \[rpm\], set from the scenario.
     pub lever: Schedule,
     /// Speed at which the first SOI angles are set [rad/s].
     pub initial_speed_hint: f64,
@@ -311,7 +311,7 @@ fn ignition_delay(c: &crate::config::model::IgnitionDelayCfg) -> IgnitionDelay {
 pub struct SprayCoupling {
     /// Exponent n [-].
     pub exponent: f64,
-    /// SMD of the reference injection [m].
+    /// SMD of the reference injection \[m\].
     pub smd_ref_m: f64,
     /// Engine speed of the reference injection [rad/s].
     pub omega_ref: f64,
@@ -319,7 +319,7 @@ pub struct SprayCoupling {
     pub hk: HiroyasuKadota,
 }
 
-/// Mean injection pressure drop of the reference injection in the SMD [Pa]. The injection
+/// Mean injection pressure drop of the reference injection in the SMD \[Pa\]. The injection
 /// rate per crank angle is the same at every injection (duration ∝ fuel), so the rate in time
 /// is ∝ ω and the nozzle's pressure drop (ṁ ∝ sqrt(Δp)) ∝ ω²: Δp = Δp_ref (ω/ω_ref)². Only
 /// that ratio enters SMD_ref/SMD, so Δp_ref's value does not matter (25 MPa, physics.md §5.4's
@@ -601,7 +601,7 @@ impl Engine {
         })
     }
 
-    /// Total swept volume [m³].
+    /// Total swept volume \[m³\].
     pub fn swept_volume_total(&self) -> f64 {
         self.geom.swept_volume() * self.n_cyl as f64
     }

@@ -34,16 +34,16 @@ pub struct CombustionRates<S> {
 
 impl Engine {
     /// Trapped equivalence ratio of a cycle `φ = m_f,cyc/(F_st (m_mc + m_pc))` [-] (physics.md
-    /// §5.2–5.3: the correlations' φ), masses [kg]; `m_pc` 0 for DI.
+    /// §5.2–5.3: the correlations' φ), masses \[kg\]; `m_pc` 0 for DI.
     pub fn trapped_phi(&self, m_mc: f64, m_pc: f64, fuel_cycle: f64) -> f64 {
         fuel_cycle / ((m_mc + m_pc) * self.gas.f_stoich()).max(1e-12)
     }
 
     /// Watson double-Wiebe shape of cylinder `c`'s burn at its ignition: the constants of
     /// [`crate::physics::combustion::WatsonWiebe::shape`] (Watson et al. 1980; physics.md
-    /// §5.2) at the measured delay τ_id = Δθ_id/ω [s] (`delay_angle` [rad] from SOI to
-    /// ignition), the trapped φ of `fuel_cycle` [kg] and the state `y` (ω [rad/s], chamber
-    /// masses [kg]).
+    /// §5.2) at the measured delay τ_id = Δθ_id/ω \[s\] (`delay_angle` \[rad\] from SOI to
+    /// ignition), the trapped φ of `fuel_cycle` \[kg\] and the state `y` (ω [rad/s], chamber
+    /// masses \[kg\]).
     pub fn watson_shape_at_ignition(&self, c: usize, y: &[f64], delay_angle: f64, fuel_cycle: f64) -> WiebeShape<f64> {
         let l = &self.layout;
         let o = l.cyl[c];

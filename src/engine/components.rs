@@ -34,7 +34,7 @@ pub struct CylinderHeat<S> {
 pub struct CompressorFlow<S> {
     /// Mass flow into the aftercooler hot side [kg/s] (negative in back-flow).
     pub mdot: S,
-    /// Outlet total temperature [K].
+    /// Outlet total temperature \[K\].
     pub t02: S,
 }
 
@@ -44,7 +44,7 @@ pub struct CompressorFlow<S> {
 /// Gaussian bump centred 0.15 rad (8.6 °CA) after TDC: 111 bar peak; 1.5 bar in the
 /// gas-exchange strokes). Method and shapes: [`RezekaHenein::calibrate_to_fmep`]
 /// (physics.md §7.1); the reference oil is SAE 30 at 90 °C, `fmep_ref_bar` [bar] at
-/// `reference_speed_rpm` [rpm], `vd_total` [m³].
+/// `reference_speed_rpm` \[rpm\], `vd_total` \[m³\].
 pub fn calibrated_rezeka_henein(
     geom: &CrankGeometry,
     n_cyl: usize,
@@ -98,7 +98,7 @@ pub fn calibrated_rezeka_henein(
 impl Wall {
     /// dT/dt of the gas-side and coolant-side nodes [K/s] (physics.md §6.3; equations on
     /// [`wall_node_rates`]), with the heat capacities divided by `divisor` (> 1 only in the
-    /// steady-state search). `q_gas` [W] into the surface, node and sink temperatures [K].
+    /// steady-state search). `q_gas` \[W\] into the surface, node and sink temperatures \[K\].
     pub fn node_rates<S: Scalar>(&self, q_gas: S, t_wg: S, t_wc: S, t_sink: f64, divisor: f64) -> (S, S) {
         let (a, b) = wall_node_rates(q_gas, t_wg, t_wc, t_sink, &self.params);
         (a * divisor, b * divisor)
@@ -106,14 +106,14 @@ impl Wall {
 }
 
 impl Engine {
-    /// Dynamic SOI relative to firing TDC [rad] (negative = before TDC) at speed ω [rad/s]:
-    /// −(SOI_ref + advance·(ω − ω_ref)), SOI_ref [rad], advance [rad per rad/s]: static SOI
-    /// plus a speed advance (physics.md §10.2; the linear advance law is the project's [F]).
+    /// Dynamic SOI relative to firing TDC \[rad\] (negative = before TDC) at speed ω [rad/s]:
+    /// −(SOI_ref + advance·(ω − ω_ref)), SOI_ref \[rad\], advance [rad per rad/s]: static SOI
+    /// plus a speed advance (physics.md §10.2; the linear advance law is the project's \[F\]).
     pub fn soi_local(&self, omega: f64) -> f64 {
         -(self.soi_btdc + self.soi_advance * (omega - self.soi_ref_omega))
     }
 
-    /// Fuel per stroke m_f,cyc = f(y, ω) [kg] from the pump map, bilinear in rack fraction y
+    /// Fuel per stroke m_f,cyc = f(y, ω) \[kg\] from the pump map, bilinear in rack fraction y
     /// [-] and speed ω [rad/s], clamped at the table edges (physics.md §10.2; NTUA: measured
     /// Bosch PE-P map).
     pub fn fuel_per_stroke(&self, rack: f64, omega: f64) -> f64 {
@@ -121,7 +121,7 @@ impl Engine {
         interp1(&self.pump_rack, &col, rack).max(0.0)
     }
 
-    /// Whitehouse–Way preparation-constant factor K/K_ref [-] of an injection of `fuel` [kg]
+    /// Whitehouse–Way preparation-constant factor K/K_ref [-] of an injection of `fuel` \[kg\]
     /// into gas of density `rho` [kg/m³] (the injection chamber at SOI) at engine speed
     /// `omega` [rad/s]: NTUA's `(SMD_ref/SMD)^n` with SMD = A Δp^−0.135 ρ^0.121 V_f^0.131
     /// (Hiroyasu & Kadota; physics.md §5.1, §5.4) and Δp ∝ ω² ([`super::build::SPRAY_DP_PA`]);
@@ -139,8 +139,8 @@ impl Engine {
     }
 
     /// Injection duration Δθ_inj = max(Δθ_ref m_f/m_f,ref, Δθ_min) [rad of crank], fuel m_f
-    /// [kg]: proportional to the fuel quantity, at least the minimum. The project's
-    /// construction: a rectangular rate of fixed height per crank angle (physics.md §5.1 [F]:
+    /// \[kg\]: proportional to the fuel quantity, at least the minimum. The project's
+    /// construction: a rectangular rate of fixed height per crank angle (physics.md §5.1 \[F\]:
     /// no measured needle lift).
     pub fn injection_duration(&self, fuel: f64) -> f64 {
         (self.inj_dur_ref * fuel / self.inj_fuel_ref).max(self.inj_dur_min)
@@ -153,7 +153,7 @@ impl Engine {
     }
 
     /// Compressor flow from the map at shaft speed ω_tc [rad/s] and pressure ratio `pr`,
-    /// inlet p1 [Pa], T1 [K]: ṁ = ṁ_corr (p1/p_ref)/sqrt(T1/T_ref), and the outlet
+    /// inlet p1 \[Pa\], T1 \[K\]: ṁ = ṁ_corr (p1/p_ref)/sqrt(T1/T_ref), and the outlet
     /// temperature of [`compressor_outlet_temperature`] (physics.md §9.1–9.2: T02 = T1 (1 +
     /// (PR^((γ−1)/γ) − 1)/η) for PR ≥ 1, the expansion form below); `pr` [-], ṁ [kg/s], T02
     /// \[K\]. η is softly floored at 0.3 (off-map extrapolation would otherwise heat the
@@ -179,8 +179,8 @@ impl Engine {
 
     /// Aftercooler core flow from the hot side to the intake manifold [kg/s]:
     /// ṁ = C sqrt(ρ_up) regRoot(Δp) (quadratic loss Δp = ṁ²/(C² ρ), regularised near Δp = 0).
-    /// The loss is physics.md §9.6's Δp_ac = k_ac ṁ²/ρ (C = 1/sqrt(k_ac) [m²]); regRoot is
-    /// Modelica's (physics.md §3.3) with δ = 50 Pa. ρ [kg/m³], Δp [Pa]. Also returns whether
+    /// The loss is physics.md §9.6's Δp_ac = k_ac ṁ²/ρ (C = 1/sqrt(k_ac) \[m²\]); regRoot is
+    /// Modelica's (physics.md §3.3) with δ = 50 Pa. ρ [kg/m³], Δp \[Pa\]. Also returns whether
     /// the hot side is the donor.
     pub fn aftercooler_flow<S: Scalar>(&self, cac: &Gas<S>, im: &Gas<S>) -> (S, bool) {
         let dp = cac.p - im.p;
@@ -197,7 +197,7 @@ impl Engine {
         soft_clamp(e, 0.0, 1.0, 0.01)
     }
 
-    /// One turbine entry fed by an exhaust branch: (mass flow [kg/s], power [W]) at the
+    /// One turbine entry fed by an exhaust branch: (mass flow [kg/s], power \[W\]) at the
     /// branch's p03 \[Pa\], T03 \[K\], cp and γ, outlet pressure `p4` \[Pa\] and shaft
     /// speed ω_tc [rad/s] (physics.md §9.3; [`crate::turbo::Turbine::turbine_entry`]).
     pub fn turbine_flow<S: Scalar>(&self, g: &Gas<S>, p4: f64, omega_tc: S, counter: &ExtrapCounter) -> (S, S) {
@@ -212,8 +212,8 @@ impl Engine {
     /// ignition, combustion constants after; motored pressure from this cycle's IVC state;
     /// radiation is inside Woschni's correlation. Equations and sources on
     /// [`crate::physics::heat_transfer::Annand`] (physics.md §6.1) and
-    /// [`crate::physics::heat_transfer::Woschni`] (physics.md §6.2). `crank_phi` [rad],
-    /// `v_mc` [m³], `mean_piston_speed` and `u_throat` [m/s].
+    /// [`crate::physics::heat_transfer::Woschni`] (physics.md §6.2). `crank_phi` \[rad\],
+    /// `v_mc` \[m³\], `mean_piston_speed` and `u_throat` [m/s].
     #[allow(clippy::too_many_arguments)]
     pub fn cylinder_heat_transfer<S: Scalar>(
         &self,
@@ -266,9 +266,9 @@ impl Engine {
         }
     }
 
-    /// Gas-to-wall heat flow `Q̇ = h A (T_g − T_w) + c(w) A (T_g⁴ − T_w⁴)` [W]: Annand
+    /// Gas-to-wall heat flow `Q̇ = h A (T_g − T_w) + c(w) A (T_g⁴ − T_w⁴)` \[W\]: Annand
     /// convection plus radiation while `radiating` w (0–1) (Annand 1963; physics.md §6.1).
-    /// h [W/(m² K)], A [m²], T \[K\].
+    /// h [W/(m² K)], A \[m²\], T \[K\].
     pub fn wall_heat<S: Scalar>(&self, h: S, area: S, t_gas: S, t_wall: S, radiating: S) -> S {
         self.annand.heat_flow(h, area, t_gas, t_wall, radiating) * 1.0
     }
@@ -287,7 +287,7 @@ impl Engine {
         }
     }
 
-    /// Friction torque of one cylinder [N m] at its crank angle φ from firing TDC [rad]:
+    /// Friction torque of one cylinder [N m] at its crank angle φ from firing TDC \[rad\]:
     /// Rezeka–Henein terms 1–4 (physics.md §7.1), 0 for the mean-fmep model (all of it is in
     /// [`Self::engine_friction`]). `sin_phi` = sin φ [-] (from the slider kinematics),
     /// ω [rad/s], `p_cyl` \[Pa\], `dxdth` [m/rad].
@@ -310,7 +310,7 @@ impl Engine {
 
     /// Engine-level friction torque [N m] (auxiliaries and bearings, or the whole mean fmep)
     /// at ω [rad/s]. Rezeka–Henein: terms 5 + 6 (physics.md §7.1). Mean fmep:
-    /// `T = fmep V_d/(4π) sgn_s(ω)`, fmep = fmep_ref + k (ω − ω_ref) [Pa] (definition of mean
+    /// `T = fmep V_d/(4π) sgn_s(ω)`, fmep = fmep_ref + k (ω − ω_ref) \[Pa\] (definition of mean
     /// effective pressure; the fmep linear in speed is the project's simplification of the
     /// physics.md §7.4 mean-fmep approach).
     pub fn engine_friction<S: Scalar>(&self, omega: S, env: &Environment) -> S {
@@ -350,14 +350,14 @@ impl Engine {
         omega_tc * (30.0 / PI) / (t1 / self.compressor.t_ref()).sqrt()
     }
 
-    /// Compressor inlet total pressure p01 = p_amb − Δp_filter [Pa] (physics.md §9.3 gives
-    /// p_atm − k_f ṁ² [F]; here Δp_filter is a constant [Pa]).
+    /// Compressor inlet total pressure p01 = p_amb − Δp_filter \[Pa\] (physics.md §9.3 gives
+    /// p_atm − k_f ṁ² \[F\]; here Δp_filter is a constant \[Pa\]).
     pub fn compressor_inlet_pressure(&self, env: &Environment) -> f64 {
         env.p_amb - self.tc.filter_dp
     }
 
     /// Pressure ratio at which the compressor map is read: the plenum ratio, corrected by
-    /// the transient-compressor mechanism (1998 paper, eq. 4; physics.md §9.5 [F]) while the
+    /// the transient-compressor mechanism (1998 paper, eq. 4; physics.md §9.5 \[F\]) while the
     /// shaft accelerates: during acceleration the compressor gives a lower ratio than its
     /// steady map at the same flow, so the map is read at PR_st = PR / (1 − c ā/a_max),
     /// the inverse of PR_tr = PR_st (1 − c ā/a_max). Only acceleration counts, and only

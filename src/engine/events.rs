@@ -57,17 +57,17 @@ impl EventKind {
 /// Discrete state of one cylinder.
 #[derive(Clone, Debug, PartialEq)]
 pub struct CylModes {
-    /// Absolute crank angle at which the intake valve opened, while it is open [rad].
+    /// Absolute crank angle at which the intake valve opened, while it is open \[rad\].
     pub iv_open_at: Option<f64>,
-    /// Absolute crank angle at which the exhaust valve opened, while it is open [rad].
+    /// Absolute crank angle at which the exhaust valve opened, while it is open \[rad\].
     pub ev_open_at: Option<f64>,
     /// Injection under way.
     pub injecting: bool,
     /// Injection rate per crank angle [kg/rad].
     pub inj_rate_per_rad: f64,
-    /// Fuel of the current cycle, set at SOI [kg].
+    /// Fuel of the current cycle, set at SOI \[kg\].
     pub fuel_cycle: f64,
-    /// Value of the cumulative injected-fuel state at the last SOI [kg].
+    /// Value of the cumulative injected-fuel state at the last SOI \[kg\].
     pub inj_at_soi: f64,
     /// Whitehouse–Way preparation-constant factor K/K_ref of this injection, fixed at its
     /// SOI from the spray (1 without the spray coupling; [`Engine::preparation_factor`]).
@@ -76,7 +76,7 @@ pub struct CylModes {
     pub ign_active: bool,
     /// Burning: from ignition (the delay integral reaching 1, an event) to the next SOI.
     pub burning: bool,
-    /// Crank angle of this cycle's SOI [rad] (0 before the first; ignition, which reads it,
+    /// Crank angle of this cycle's SOI \[rad\] (0 before the first; ignition, which reads it,
     /// only follows an SOI). Not NaN: the modes are compared with `==` (the Jacobian cache's
     /// key), and a NaN would make every comparison fail.
     pub soi_at: f64,
@@ -85,9 +85,9 @@ pub struct CylModes {
     /// of the ignition delay and the equivalence ratio); None before ignition and with
     /// Whitehouse–Way combustion.
     pub wiebe: Option<WiebeShape<f64>>,
-    /// Main-chamber (p [Pa], T [K], V [m³]) at the last IVC: Woschni's reference state.
+    /// Main-chamber (p \[Pa\], T \[K\], V \[m³\]) at the last IVC: Woschni's reference state.
     pub ivc_ref: Option<[f64; 3]>,
-    /// Next absolute crank angle of each event kind [rad], indexed by `EventKind as usize`.
+    /// Next absolute crank angle of each event kind \[rad\], indexed by `EventKind as usize`.
     pub next: [f64; 6],
 }
 
@@ -104,11 +104,11 @@ pub struct Modes {
     pub wall_capacity_divisor: f64,
     /// Divides the turbocharger inertia (steady search uses > 1).
     pub tc_inertia_divisor: f64,
-    /// Time at which the transient schedules start [s].
+    /// Time at which the transient schedules start \[s\].
     pub t_transient_start: f64,
     /// Whether the transient schedules are active.
     pub transient: bool,
-    /// Governor speed setting before any lever movement [rpm].
+    /// Governor speed setting before any lever movement \[rpm\].
     pub speed_setting0_rpm: f64,
     /// Brake torque at load fraction 1 and the reference speed [N m].
     pub brake_ref_torque: f64,
@@ -121,7 +121,7 @@ pub struct Modes {
     pub stops: [bool; 6],
     /// Sparsity probe only: every valve treated as half open.
     pub probe_valves_open: bool,
-    /// Fault injection for testing the failure path: from this time on [s], the rate of
+    /// Fault injection for testing the failure path: from this time on \[s\], the rate of
     /// the named state index is NaN (None in every normal run).
     pub fault_nan: Option<(f64, usize)>,
 }
@@ -139,7 +139,7 @@ fn next_after(target: f64, after: f64) -> f64 {
 }
 
 impl Modes {
-    /// Modes at crank angle `theta0` [rad] for an engine that is not injecting yet.
+    /// Modes at crank angle `theta0` \[rad\] for an engine that is not injecting yet.
     pub fn new(engine: &Engine, theta0: f64) -> Self {
         let mut cylm = Vec::with_capacity(engine.n_cyl);
         for c in 0..engine.n_cyl {
@@ -214,7 +214,7 @@ impl Modes {
         self.stops[..4].iter().all(|&s| s)
     }
 
-    /// The next angle [rad] of the events that stop the solver (the kinds set in
+    /// The next angle \[rad\] of the events that stop the solver (the kinds set in
     /// [`Self::stops`]; the other valve events are located by the driver).
     pub fn theta_next(&self) -> f64 {
         let mut t = f64::INFINITY;
@@ -257,7 +257,7 @@ impl Modes {
             .collect()
     }
 
-    /// The next valve event (cylinder, kind, angle [rad]).
+    /// The next valve event (cylinder, kind, angle \[rad\]).
     pub fn next_valve_event(&self) -> Option<(usize, EventKind, f64)> {
         let mut best: Option<(usize, EventKind, f64)> = None;
         for (c, m) in self.cyl.iter().enumerate() {

@@ -7,7 +7,7 @@
 
 /// Crank block.
 pub mod crank {
-    /// Unwrapped crank angle [rad], 0 at cylinder 1 firing TDC.
+    /// Unwrapped crank angle \[rad\], 0 at cylinder 1 firing TDC.
     pub const THETA: usize = 0;
     /// Crankshaft angular speed [rad/s].
     pub const OMEGA: usize = 1;
@@ -27,11 +27,11 @@ pub mod gov {
 
 /// Plenum (gas volume) block, also used for each cylinder chamber.
 pub mod vol {
-    /// Gas mass [kg].
+    /// Gas mass \[kg\].
     pub const M: usize = 0;
-    /// Burned-fuel mass contained in the gas [kg] (composition variable x = mb/m).
+    /// Burned-fuel mass contained in the gas \[kg\] (composition variable x = mb/m).
     pub const MB: usize = 1;
-    /// Sensible internal energy [J].
+    /// Sensible internal energy \[J\].
     pub const U: usize = 2;
     /// Block length.
     pub const LEN: usize = 3;
@@ -43,23 +43,23 @@ pub mod cyl {
     pub const MC: usize = 0;
     /// Prechamber `[m, mb, U]` starts here (IDI; unused entries are absent for DI).
     pub const PC: usize = 3;
-    /// Cumulative fuel injected [kg].
+    /// Cumulative fuel injected \[kg\].
     pub const F_INJ: usize = 6;
-    /// Cumulative fuel prepared (Whitehouse–Way) [kg].
+    /// Cumulative fuel prepared (Whitehouse–Way) \[kg\].
     pub const F_PREP: usize = 7;
-    /// Cumulative fuel burned [kg].
+    /// Cumulative fuel burned \[kg\].
     pub const F_BURN: usize = 8;
     /// Ignition-delay integral ∫dt/τ_id since start of injection [-].
     pub const IGN: usize = 9;
-    /// Cumulative indicated work ∫p dV [J].
+    /// Cumulative indicated work ∫p dV \[J\].
     pub const W: usize = 10;
-    /// Cumulative gas-to-wall heat [J].
+    /// Cumulative gas-to-wall heat \[J\].
     pub const QW: usize = 11;
-    /// Wall nodes: head gas side, head coolant side, piston ×2, liner ×2, prechamber ×2 [K].
+    /// Wall nodes: head gas side, head coolant side, piston ×2, liner ×2, prechamber ×2 \[K\].
     pub const WALL: usize = 12;
     /// Number of wall nodes.
     pub const N_WALL: usize = 8;
-    /// Crank angle since ignition [rad] (drives the Watson double-Wiebe law).
+    /// Crank angle since ignition \[rad\] (drives the Watson double-Wiebe law).
     pub const BURN_ANGLE: usize = 20;
     /// Block length.
     pub const LEN: usize = 21;
@@ -78,21 +78,21 @@ pub mod cyl {
 
 /// Global accumulators (integrals used for conservation checks and cycle summaries).
 pub mod acc {
-    /// Air mass that entered through the compressor [kg].
+    /// Air mass that entered through the compressor \[kg\].
     pub const M_IN: usize = 0;
-    /// Gas mass that left through the turbine [kg].
+    /// Gas mass that left through the turbine \[kg\].
     pub const M_OUT: usize = 1;
-    /// Sensible enthalpy that entered through the compressor [J].
+    /// Sensible enthalpy that entered through the compressor \[J\].
     pub const H_IN: usize = 2;
-    /// Sensible enthalpy that left through the turbine [J].
+    /// Sensible enthalpy that left through the turbine \[J\].
     pub const H_OUT: usize = 3;
-    /// Heat removed by the aftercooler [J].
+    /// Heat removed by the aftercooler \[J\].
     pub const Q_AC: usize = 4;
-    /// Heat lost through the exhaust manifold walls [J].
+    /// Heat lost through the exhaust manifold walls \[J\].
     pub const Q_EXW: usize = 5;
-    /// Brake work [J].
+    /// Brake work \[J\].
     pub const W_BRAKE: usize = 6;
-    /// Friction work [J].
+    /// Friction work \[J\].
     pub const W_FRIC: usize = 7;
     /// Block length.
     pub const LEN: usize = 8;
@@ -119,7 +119,7 @@ pub struct Layout {
     pub cyl: Vec<usize>,
     /// Accumulator block offset.
     pub acc: usize,
-    /// Aftercooler outlet temperature [K] (aftercooler_inertia mechanism).
+    /// Aftercooler outlet temperature \[K\] (aftercooler_inertia mechanism).
     pub ac_t_out: Option<usize>,
     /// Filtered crankshaft acceleration [rad/s²] (transient_friction mechanism).
     pub crank_accel: Option<usize>,
@@ -138,7 +138,7 @@ pub struct Layout {
 }
 
 impl Layout {
-    /// Build the layout for `n_cyl` cylinders. `nominal_mass` is a typical cylinder charge [kg];
+    /// Build the layout for `n_cyl` cylinders. `nominal_mass` is a typical cylinder charge \[kg\];
     /// `extra` says which optional mechanism states exist (aftercooler outlet temperature,
     /// filtered crank acceleration, filtered turbocharger acceleration), appended last.
     pub fn new(n_cyl: usize, idi: bool, nominal_mass: f64, nominal_plenum_mass: f64, extra: [bool; 3]) -> Self {

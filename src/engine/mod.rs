@@ -17,16 +17,16 @@ pub use build::Engine;
 pub use events::{EventKind, Modes};
 pub use layout::Layout;
 
-/// Scenario inputs that are constant during a run [SI].
+/// Scenario inputs that are constant during a run \[SI\].
 #[derive(Clone, Debug)]
 pub struct Environment {
-    /// Ambient pressure [Pa].
+    /// Ambient pressure \[Pa\].
     pub p_amb: f64,
-    /// Ambient temperature [K].
+    /// Ambient temperature \[K\].
     pub t_amb: f64,
-    /// Coolant temperature [K].
+    /// Coolant temperature \[K\].
     pub t_coolant: f64,
-    /// Oil temperature [K].
+    /// Oil temperature \[K\].
     pub t_oil: f64,
     /// Oil dynamic viscosity at `t_oil` [Pa s].
     pub mu_oil: f64,
@@ -37,7 +37,7 @@ pub struct Environment {
     pub mu_friction: f64,
 }
 
-/// A piecewise-linear schedule of (time [s], value); constant beyond its ends.
+/// A piecewise-linear schedule of (time \[s\], value); constant beyond its ends.
 #[derive(Clone, Debug, Default)]
 pub struct Schedule {
     /// Points, increasing in time.
@@ -45,7 +45,7 @@ pub struct Schedule {
 }
 
 impl Schedule {
-    /// Value at time `t` [s] (linear between points, clamped at the ends).
+    /// Value at time `t` \[s\] (linear between points, clamped at the ends).
     pub fn at(&self, t: f64) -> f64 {
         let p = &self.points;
         match p.len() {

@@ -14,13 +14,13 @@ use std::f64::consts::PI;
 /// Thermodynamic state of one gas volume, derived from its `[m, mb, U]` states.
 #[derive(Clone, Copy, Debug)]
 pub struct Gas<S> {
-    /// Mass [kg].
+    /// Mass \[kg\].
     pub m: S,
     /// Burned-fuel fraction x = mb/m [-].
     pub x: S,
-    /// Temperature [K].
+    /// Temperature \[K\].
     pub t: S,
-    /// Pressure [Pa].
+    /// Pressure \[Pa\].
     pub p: S,
     /// Gas constant [J/kg/K].
     pub r: S,
@@ -48,7 +48,7 @@ pub struct Port<S> {
     pub m: S,
     /// Burned-fuel mass rate [kg/s].
     pub mb: S,
-    /// Enthalpy rate [W].
+    /// Enthalpy rate \[W\].
     pub h: S,
 }
 
@@ -84,7 +84,7 @@ pub struct CylShare<S> {
     pub torque_fric: S,
     /// Blowby mass rate [kg/s].
     pub blowby_m: S,
-    /// Blowby enthalpy rate [W].
+    /// Blowby enthalpy rate \[W\].
     pub blowby_h: S,
 }
 
@@ -123,7 +123,7 @@ fn transfer<S: Scalar>(mdot: S, a_is_donor: bool, a: &Gas<S>, b: &Gas<S>, pa: &m
 }
 
 impl Engine {
-    /// Gas state of a volume of size `v` [m³] from its block `[m, mb, U]` [kg, kg, J]:
+    /// Gas state of a volume of size `v` \[m³\] from its block `[m, mb, U]` [kg, kg, J]:
     /// x = mb/m, T, h_s and cp from u = U/m ([`crate::thermo::GasModel::state_from_u`]),
     /// p = m R(x) T/V and γ = cp/(cp − R) (ideal gas, physics.md §1.2), ρ = m/V.
     pub fn gas_state<S: Scalar>(&self, y: &[S], v: S) -> Gas<S> {
@@ -139,13 +139,13 @@ impl Engine {
         Gas { m, x, t, p, r, cp, gamma: cp / (cp - r), h, rho: m / v }
     }
 
-    /// Main-chamber volume of cylinder `k` at crank angle `theta` [rad]:
-    /// V_mc = V(θ − θ_k) − V_pc [m³], θ_k the cylinder's phase (physics.md §2.3, §4).
+    /// Main-chamber volume of cylinder `k` at crank angle `theta` \[rad\]:
+    /// V_mc = V(θ − θ_k) − V_pc \[m³\], θ_k the cylinder's phase (physics.md §2.3, §4).
     pub fn main_volume<S: Scalar>(&self, k: usize, theta: S) -> S {
         self.geom.volume(theta - self.phase[k]) - self.v_pc
     }
 
-    /// The right-hand side dy/dt at time `t` [s]: the filling-and-emptying balances of every
+    /// The right-hand side dy/dt at time `t` \[s\]: the filling-and-emptying balances of every
     /// volume (physics.md §2.1–2.2), orifice flows through the valves and the throat (§3),
     /// combustion (§5), wall heat (§6), friction (§7), turbocharger (§9), governor and brake
     /// (§10), and the crankshaft I_eq dω/dt = Σ T_k − T_fr − T_L with the reciprocating
@@ -493,7 +493,7 @@ impl Engine {
         }
     }
 
-    /// Crank angle since the valve opened [rad], while it is open. With restarting valve
+    /// Crank angle since the valve opened \[rad\], while it is open. With restarting valve
     /// events the open state is the mode set at the event (`open_at`); otherwise it follows
     /// the cylinder's crank angle φ directly (opening angle `open` in the 720° cycle).
     pub fn valve_since_open<S: Scalar>(

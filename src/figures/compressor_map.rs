@@ -10,7 +10,7 @@ use plotters::prelude::*;
 /// One speed line in map coordinates.
 #[derive(Debug, Clone)]
 pub struct SpeedLine {
-    /// Corrected speed [rpm].
+    /// Corrected speed \[rpm\].
     pub n_corr_rpm: f64,
     /// (corrected mass flow [kg/s], pressure ratio [-]), surge → choke.
     pub points: Vec<(f64, f64)>,

@@ -140,7 +140,7 @@ pub fn register_fonts() {
 
 /// A figure drawn identically on any plotters backend.
 pub trait Figure {
-    /// Size [px].
+    /// Size \[px\].
     fn size(&self) -> (u32, u32);
     /// Draws onto `root`; errors as text.
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String>;

@@ -13,9 +13,9 @@ use plotters::prelude::*;
 pub struct PvCycle {
     /// Cycle number (0 = first transient cycle).
     pub cycle: i64,
-    /// Main-chamber volume [m³].
+    /// Main-chamber volume \[m³\].
     pub v_m3: Vec<f64>,
-    /// Main-chamber pressure [bar].
+    /// Main-chamber pressure \[bar\].
     pub p_bar: Vec<f64>,
 }
 

@@ -70,7 +70,7 @@ pub struct Sidecar {
 /// Measured (or synthetic) test-bed data.
 #[derive(Clone, Debug)]
 pub struct MeasuredData {
-    /// Sample times from the start of the transient [s].
+    /// Sample times from the start of the transient \[s\].
     pub t_s: Vec<f64>,
     /// Crank angle of cylinder 1 as recorded [°CA], if present (may wrap at 720°).
     pub crank_deg: Option<Vec<f64>>,

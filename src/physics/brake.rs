@@ -20,7 +20,7 @@ pub struct BrakeParams {
     pub c1: f64,
     /// Speed exponent s [-] (2 for a hydraulic brake).
     pub exponent: f64,
-    /// Fill time constant τ_fill [s].
+    /// Fill time constant τ_fill \[s\].
     pub tau_fill: f64,
     /// Full-load torque curve: speeds [rad/s], increasing.
     pub fl_omega: Vec<f64>,
@@ -29,7 +29,7 @@ pub struct BrakeParams {
 }
 
 impl BrakeParams {
-    /// Brake torque `T_L = sgn(ω) (C1 + L T_ref |ω/ω_ref|^s)` [N m] (physics.md §10.3 [L]:
+    /// Brake torque `T_L = sgn(ω) (C1 + L T_ref |ω/ω_ref|^s)` [N m] (physics.md §10.3 \[L\]:
     /// the hydraulic dynamometer's T = C1 + k ω^s, with the fill coefficient k written as
     /// L T_ref/ω_ref^s). L the fill [-], ω [rad/s], T_ref the full-load torque at ω_ref
     /// [N m], ω_ref [rad/s]. A brake only absorbs power (T_L ω ≥ 0): the torque is odd in

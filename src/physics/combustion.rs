@@ -38,7 +38,7 @@ const OMEGA_FLOOR: f64 = 1.0;
 /// E_A = 618 840/(CN + 25) J/mol,  R̃ = 8.3143 J/(mol K),  p in bar
 /// ```
 ///
-/// `p_pa` [Pa], `t_k` [K], `mean_piston_speed` S̄p [m/s], `cetane` CN [-]. Returns °CA.
+/// `p_pa` \[Pa\], `t_k` \[K\], `mean_piston_speed` S̄p [m/s], `cetane` CN [-]. Returns °CA.
 /// The correlation needs p > 12.4 bar: `p − 12.4 bar` is softly floored at 0.5 bar, T at
 /// 200 K and CN + 25 at 5, so the result stays finite (and very long) at low pressure.
 pub fn hardenberg_hase_deg<S: Scalar>(p_pa: S, t_k: S, mean_piston_speed: S, cetane: f64) -> S {
@@ -57,7 +57,7 @@ pub fn hardenberg_hase_s<S: Scalar>(p_pa: S, t_k: S, mean_piston_speed: S, cetan
 }
 
 /// Wolfer (1938; Heywood 1988 Table 10.3): `τ_id [ms] = 0.44 p[atm]^−1.19 exp(4650/T)`.
-/// `p_pa` [Pa] (converted to atm, floored at ~0.1 bar), `t_k` [K] (floored at 200 K).
+/// `p_pa` \[Pa\] (converted to atm, floored at ~0.1 bar), `t_k` \[K\] (floored at 200 K).
 /// Returns seconds.
 pub fn wolfer_s<S: Scalar>(p_pa: S, t_k: S) -> S {
     let p_atm = soft_floor(p_pa, P_FLOOR_BAR * 1e5, 0.05e5) / ATM_PA;
@@ -66,7 +66,7 @@ pub fn wolfer_s<S: Scalar>(p_pa: S, t_k: S) -> S {
 }
 
 /// Watson, Pilley & Marzouk (1980, SAE 800029): `τ_id [ms] = 3.45 p[bar]^−1.02
-/// exp(2100/T)`. `p_pa` [Pa], `t_k` [K] (floored as in [`wolfer_s`]). Returns seconds.
+/// exp(2100/T)`. `p_pa` \[Pa\], `t_k` \[K\] (floored as in [`wolfer_s`]). Returns seconds.
 pub fn watson_s<S: Scalar>(p_pa: S, t_k: S) -> S {
     let p_bar = soft_floor(p_pa * 1e-5, P_FLOOR_BAR, 0.05);
     let t = soft_floor(t_k, T_FLOOR_K, 10.0);
@@ -76,7 +76,7 @@ pub fn watson_s<S: Scalar>(p_pa: S, t_k: S) -> S {
 /// Assanis, Filipi, Fiveland & Syrimis (2003, J. Eng. Gas Turbines Power 125:450),
 /// designed for transients: `τ_id [ms] = 2.4 φ^−0.2 p̄[bar]^−1.02 exp(2100/T̄)`, p̄ and T̄
 /// the means over the delay (or instantaneous values in a Livengood–Wu integral).
-/// `p_pa` [Pa], `t_k` [K], `phi` equivalence ratio [-] (softly floored at 0.05).
+/// `p_pa` \[Pa\], `t_k` \[K\], `phi` equivalence ratio [-] (softly floored at 0.05).
 /// Returns seconds.
 pub fn assanis_s<S: Scalar>(p_pa: S, t_k: S, phi: S) -> S {
     let p_bar = soft_floor(p_pa * 1e-5, P_FLOOR_BAR, 0.05);
@@ -87,7 +87,7 @@ pub fn assanis_s<S: Scalar>(p_pa: S, t_k: S, phi: S) -> S {
 
 /// Livengood–Wu integrand `1/τ_id(p(t), T(t))` [1/s]: integrate it as a state from SOI;
 /// ignition occurs when the integral reaches 1 (Livengood & Wu 1955; physics.md §5.3).
-/// `tau_id_s` [s] is floored at 1e-9 s.
+/// `tau_id_s` \[s\] is floored at 1e-9 s.
 pub fn livengood_wu_integrand<S: Scalar>(tau_id_s: S) -> S {
     soft_floor(tau_id_s, 1e-9, 0.0).recip()
 }
@@ -109,7 +109,7 @@ pub enum IgnitionDelayCorrelation {
 /// Ignition-delay model selection.
 ///
 /// Defaults: Hardenberg–Hase, CN = 45 (physics.md §1 typical diesel 45–50 and the §5.3
-/// check case), multiplier 1 (calibration factor on τ_id [F]).
+/// check case), multiplier 1 (calibration factor on τ_id \[F\]).
 #[derive(Clone, Debug)]
 pub struct IgnitionDelay {
     /// Correlation.
@@ -127,7 +127,7 @@ impl Default for IgnitionDelay {
 }
 
 impl IgnitionDelay {
-    /// τ_id [s] of the selected correlation times `multiplier`; p [Pa], T [K], φ [-],
+    /// τ_id \[s\] of the selected correlation times `multiplier`; p \[Pa\], T \[K\], φ [-],
     /// S̄p [m/s], ω [rad/s] (arguments a correlation does not use are ignored). The
     /// correlations and their sources are on the functions (physics.md §5.3).
     pub fn tau_s<S: Scalar>(&self, p_pa: S, t_k: S, phi: S, mean_piston_speed: S, omega: S) -> S {
@@ -149,7 +149,7 @@ impl IgnitionDelay {
     }
 }
 
-/// O2 partial pressure `p_O2 = X_O2 p = (Y_O2 M_mix/M_O2) p` [Pa]; p [Pa], Y_O2 mass
+/// O2 partial pressure `p_O2 = X_O2 p = (Y_O2 M_mix/M_O2) p` \[Pa\]; p \[Pa\], Y_O2 mass
 /// fraction [-] (floored at 0; linear, so continuous), M_mix mixture molar mass [kg/kmol]
 /// (physics.md §5.1).
 pub fn oxygen_partial_pressure<S: Scalar>(p_pa: S, y_o2: S, molar_mass_mix: S) -> S {
@@ -165,8 +165,8 @@ pub fn oxygen_partial_pressure<S: Scalar>(p_pa: S, y_o2: S, molar_mass_mix: S) -
 /// dM_u/dt = ṁ_inj − P,   dM_pu/dt = P − R,   ṁ_fuel,b = R
 /// ```
 ///
-/// M_i fuel injected so far [kg], M_u unprepared fuel [kg], M_pu = ∫(P − R)dt prepared
-/// but unburned fuel [kg], p_O2 [Pa], T [K], ω crank speed [rad/s], f_K an extra factor
+/// M_i fuel injected so far \[kg\], M_u unprepared fuel \[kg\], M_pu = ∫(P − R)dt prepared
+/// but unburned fuel \[kg\], p_O2 \[Pa\], T \[K\], ω crank speed [rad/s], f_K an extra factor
 /// on K (e.g. the SMD scaling [`preparation_k_factor`]; 1 if unused).
 ///
 /// Limits (made smooth so the rhs can be differentiated): R ∝ M_pu, so it vanishes with
@@ -194,9 +194,9 @@ pub struct WhitehouseWay {
     pub m_o2_exp: f64,
     /// Reaction constant K' [K^0.5 Pa⁻¹ s⁻²].
     pub k_react: f64,
-    /// Activation temperature act [K].
+    /// Activation temperature act \[K\].
     pub act_temp_k: f64,
-    /// Minimum reaction time τ_min of the smooth rate cap [s].
+    /// Minimum reaction time τ_min of the smooth rate cap \[s\].
     pub min_reaction_time_s: f64,
     /// Soft floor of ω in the reaction rate [rad/s].
     pub omega_floor: f64,
@@ -219,7 +219,7 @@ impl Default for WhitehouseWay {
 impl WhitehouseWay {
     /// Preparation rate `P = K f_K M_i^(1−x) M_u^x p_O2^m` [kg/s] (Whitehouse & Way;
     /// physics.md §5.1).
-    /// `m_inj` M_i [kg], `m_unprep` M_u [kg], `p_o2` [Pa], `k_factor` f_K [-].
+    /// `m_inj` M_i \[kg\], `m_unprep` M_u \[kg\], `p_o2` \[Pa\], `k_factor` f_K [-].
     /// Zero whenever M_i, M_u or p_O2 ≤ 0.
     pub fn preparation_rate<S: Scalar>(&self, m_inj: S, m_unprep: S, p_o2: S, k_factor: S) -> S {
         let x = self.x_exp.clamp(0.0, 1.0);
@@ -247,7 +247,7 @@ impl WhitehouseWay {
 
     /// Kinetic rate constant `k_R = K' p_O2 exp(−act/T)/(ω sqrt T)` [1/s] (uncapped;
     /// Whitehouse & Way, physics.md §5.1, with ω for N);
-    /// p_O2 [Pa] (floored at 0), T [K] (floored at 200 K), ω [rad/s] (floored).
+    /// p_O2 \[Pa\] (floored at 0), T \[K\] (floored at 200 K), ω [rad/s] (floored).
     pub fn reaction_rate_constant<S: Scalar>(&self, p_o2: S, t_k: S, omega: S) -> S {
         let t = soft_floor(t_k, T_FLOOR_K, 10.0);
         let w = soft_floor(omega, self.omega_floor, 0.5 * self.omega_floor);
@@ -258,8 +258,8 @@ impl WhitehouseWay {
 
     /// Reaction (burn) rate `R = k_R/(1 + k_R τ_min) · max(M_pu, 0)` [kg/s] (Whitehouse
     /// & Way with the smooth cap described on the type; R is linear in M_pu, so the
-    /// floor at 0 is its continuous extension). `m_prep_unburned` M_pu [kg],
-    /// p_O2 [Pa], T [K], ω [rad/s].
+    /// floor at 0 is its continuous extension). `m_prep_unburned` M_pu \[kg\],
+    /// p_O2 \[Pa\], T \[K\], ω [rad/s].
     pub fn reaction_rate<S: Scalar>(&self, m_prep_unburned: S, p_o2: S, t_k: S, omega: S) -> S {
         let k = self.reaction_rate_constant(p_o2, t_k, omega);
         let k_eff = k / (k * self.min_reaction_time_s.max(0.0) + 1.0);
@@ -379,7 +379,7 @@ impl Default for WatsonWiebe {
 impl WatsonWiebe {
     /// Premixed fraction `β = 1 − a φ^b / τ_id[ms]^c`, clamped to [0, 1] [-] (Watson et al.
     /// 1980; physics.md §5.2).
-    /// `phi` [-] (floored at 0.01), `tau_id_s` [s] (floored at 1 μs). The clamp is hard
+    /// `phi` [-] (floored at 0.01), `tau_id_s` \[s\] (floored at 1 μs). The clamp is hard
     /// (continuous): β is evaluated once per cycle at ignition.
     pub fn premixed_fraction<S: Scalar>(&self, phi: S, tau_id_s: S) -> S {
         let phi = soft_floor(phi, 0.01, 0.005);
@@ -394,7 +394,7 @@ impl WatsonWiebe {
         }
     }
 
-    /// All shape constants at ignition: β, K1 (τ_id [s] → ms, ω [rad/s] → rpm), K2, K3,
+    /// All shape constants at ignition: β, K1 (τ_id \[s\] → ms, ω [rad/s] → rpm), K2, K3,
     /// K4 (formulas on the type).
     pub fn shape<S: Scalar>(&self, phi: S, tau_id_s: S, omega: S) -> WiebeShape<S> {
         let beta = self.premixed_fraction(phi, tau_id_s);
@@ -406,7 +406,7 @@ impl WatsonWiebe {
         WiebeShape { beta, k1, k2: S::from(self.k2), k3, k4 }
     }
 
-    /// Combustion duration `Δt_comb = Δθ_comb (π/180)/ω` [s]; ω [rad/s] (floored).
+    /// Combustion duration `Δt_comb = Δθ_comb (π/180)/ω` \[s\]; ω [rad/s] (floored).
     pub fn duration_s<S: Scalar>(&self, omega: S) -> S {
         soft_floor(omega, OMEGA_FLOOR, 0.5).recip() * (self.duration_deg * PI / 180.0)
     }
@@ -454,7 +454,7 @@ pub fn burn_rate_fraction<S: Scalar>(tau: S, shape: &WiebeShape<S>) -> S {
 }
 
 /// Fuel burn rate `ṁ_b = m_f,tot/Δt_comb · d(m_b/m_f)/dτ` [kg/s] at time
-/// `t_since_ign` after ignition [s]; `m_fuel_total` [kg], `dt_comb` [s] (floored at
+/// `t_since_ign` after ignition \[s\]; `m_fuel_total` \[kg\], `dt_comb` \[s\] (floored at
 /// 1e-6 s). The heat release rate is this times LHV (physics.md §5.2).
 pub fn wiebe_burn_rate<S: Scalar>(t_since_ign: S, dt_comb: S, m_fuel_total: S, shape: &WiebeShape<S>) -> S {
     let dt = soft_floor(dt_comb, 1e-6, 0.0);
@@ -478,15 +478,15 @@ impl Default for HiroyasuKadota {
 }
 
 impl HiroyasuKadota {
-    /// A for a pintle nozzle (IDI) [μm].
+    /// A for a pintle nozzle (IDI) \[μm\].
     pub const A_PINTLE: f64 = 25.1;
-    /// A for a hole nozzle [μm].
+    /// A for a hole nozzle \[μm\].
     pub const A_HOLE: f64 = 23.9;
 
-    /// SMD [m], `SMD = A Δp^−0.135 ρ_a^0.121 V_f^0.131` in the units of the type
+    /// SMD \[m\], `SMD = A Δp^−0.135 ρ_a^0.121 V_f^0.131` in the units of the type
     /// (Hiroyasu & Kadota; physics.md §5.4), from the mean injection pressure drop
-    /// `dp_inj_pa` [Pa] (floored at 0.1 MPa), the gas density `rho_gas` [kg/m³] (floored
-    /// at 0.1) and the fuel volume per stroke (per hole) `v_fuel_m3` [m³] (floored at
+    /// `dp_inj_pa` \[Pa\] (floored at 0.1 MPa), the gas density `rho_gas` [kg/m³] (floored
+    /// at 0.1) and the fuel volume per stroke (per hole) `v_fuel_m3` \[m³\] (floored at
     /// 1e-3 mm³), so SMD > 0.
     pub fn smd_m<S: Scalar>(&self, dp_inj_pa: S, rho_gas: S, v_fuel_m3: S) -> S {
         let dp_mpa = soft_floor(dp_inj_pa * 1e-6, 0.1, 0.05);
@@ -497,8 +497,8 @@ impl HiroyasuKadota {
 }
 
 /// NTUA coupling of spray quality to Whitehouse–Way preparation (physics.md §5.1/§5.4,
-/// per the source papers [F]): `K/K_ref = (SMD_ref/SMD)^n` [-], n = 2.5 in the source
-/// papers; SMD values [m] (the current one floored at 0.1 μm). Pass the result as
+/// per the source papers \[F\]): `K/K_ref = (SMD_ref/SMD)^n` [-], n = 2.5 in the source
+/// papers; SMD values \[m\] (the current one floored at 0.1 μm). Pass the result as
 /// `k_factor` to [`WhitehouseWay::preparation_rate`].
 pub fn preparation_k_factor<S: Scalar>(smd_ref_m: f64, smd_m: S, exponent: f64) -> S {
     (soft_floor(smd_m, 1e-7, 0.0).recip() * smd_ref_m).powf(exponent)

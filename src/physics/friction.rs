@@ -29,18 +29,18 @@ const CYCLE_RAD: f64 = 4.0 * PI;
 pub struct JournalBearing {
     /// Number of bearings in the group [-].
     pub count: f64,
-    /// Journal diameter D_b [m].
+    /// Journal diameter D_b \[m\].
     pub diameter_m: f64,
-    /// Bearing length L_b [m].
+    /// Bearing length L_b \[m\].
     pub length_m: f64,
-    /// Radial clearance c_b [m].
+    /// Radial clearance c_b \[m\].
     pub radial_clearance_m: f64,
 }
 
 impl JournalBearing {
-    /// Petroff geometric factor `count · π D³ L / (4 c)` [m³] so that the Petroff
+    /// Petroff geometric factor `count · π D³ L / (4 c)` \[m³\] so that the Petroff
     /// torque is `μ ω ·` this (shear stress μωR/c over the journal area 2πRL, times R;
-    /// Petroff, physics.md §7.1 term 6). D, L, c [m].
+    /// Petroff, physics.md §7.1 term 6). D, L, c \[m\].
     pub fn petroff_factor(&self) -> f64 {
         let c = self.radial_clearance_m.max(1e-9);
         self.count * PI * self.diameter_m.powi(3) * self.length_m / (4.0 * c)
@@ -60,13 +60,13 @@ pub struct ValveTrainFriction {
     pub n_intake: f64,
     /// Number of exhaust valves per cylinder [-].
     pub n_exhaust: f64,
-    /// Spring preload at closed valve [N].
+    /// Spring preload at closed valve \[N\].
     pub spring_preload_n: f64,
     /// Spring rate [N/m].
     pub spring_rate_n_per_m: f64,
-    /// Maximum valve lift [m].
+    /// Maximum valve lift \[m\].
     pub lift_max_m: f64,
-    /// Effective friction radius at the cam (base-circle radius) [m].
+    /// Effective friction radius at the cam (base-circle radius) \[m\].
     pub cam_radius_m: f64,
     /// Intake valve opening [°CA].
     pub ivo_deg: f64,
@@ -103,8 +103,8 @@ impl Default for ValveTrainFriction {
 /// The branches are discontinuous at s_cr, so they are blended with a Hermite
 /// smoothstep over `[s_cr, (1 + blend_width) s_cr]`.
 ///
-/// Defaults: f0 = 0.28, s_cr = 1e-5 (per the source papers [F]); C5 = 0.5
-/// (hydrodynamic theory); C4 = 3.0 (middle of the physics.md 2–5 range [F]);
+/// Defaults: f0 = 0.28, s_cr = 1e-5 (per the source papers \[F\]); C5 = 0.5
+/// (hydrodynamic theory); C4 = 3.0 (middle of the physics.md 2–5 range \[F\]);
 /// blend_width = 2 (blend over [s_cr, 3 s_cr], physics.md suggestion).
 #[derive(Clone, Debug)]
 pub struct StribeckRing {
@@ -155,7 +155,7 @@ pub enum RingFrictionModel {
 /// Defaults: rings hydrodynamic 0.20 + rings mixed 0.15 + skirt 0.15 (piston assembly
 /// 0.50, range 0.40–0.55), bearings 0.25 (0.20–0.30), valve train 0.10 (0.07–0.15),
 /// auxiliaries 0.15 (0.10–0.20). The split of the piston-assembly share among its three
-/// terms is my choice [F].
+/// terms is my choice \[F\].
 #[derive(Clone, Debug)]
 pub struct FrictionShares {
     /// Term 1, piston rings hydrodynamic [-].
@@ -229,7 +229,7 @@ impl FrictionBreakdown {
         self.ring_hydro + self.ring_mixed + self.skirt + self.valve_train + self.auxiliaries + self.bearings
     }
 
-    /// Friction mean effective pressure `fmep = 4π T̄ / V_d,total` [Pa] (4-stroke), V_d [m³]
+    /// Friction mean effective pressure `fmep = 4π T̄ / V_d,total` \[Pa\] (4-stroke), V_d \[m³\]
     /// (definition; [`mean_torque_to_fmep`]).
     pub fn fmep_pa(&self, v_d_total_m3: f64) -> f64 {
         mean_torque_to_fmep(self.total(), v_d_total_m3)
@@ -272,19 +272,19 @@ pub struct FmepReference<'a> {
     pub omega: f64,
     /// Oil dynamic viscosity μ [Pa s] (> 0), e.g. from [`super::oil`].
     pub mu_oil: f64,
-    /// One cycle of a representative cylinder pressure [Pa], equally spaced in crank
+    /// One cycle of a representative cylinder pressure \[Pa\], equally spaced in crank
     /// angle over 720°, sample i at θ_i = i·720°/n from firing TDC (periodic, so the
     /// rectangle rule used for the mean is spectrally accurate).
     pub p_cyl: &'a [f64],
-    /// Crank radius r = S/2 [m].
+    /// Crank radius r = S/2 \[m\].
     pub crank_radius_m: f64,
-    /// Connecting-rod length l [m].
+    /// Connecting-rod length l \[m\].
     pub conrod_length_m: f64,
     /// Number of cylinders; all are assumed to follow the same pressure curve [-].
     pub n_cylinders: usize,
-    /// Total swept volume V_d of the engine [m³].
+    /// Total swept volume V_d of the engine \[m³\].
     pub v_d_total_m3: f64,
-    /// Target fmep [Pa] (calibration only; ignored by `cycle_mean`).
+    /// Target fmep \[Pa\] (calibration only; ignored by `cycle_mean`).
     pub target_fmep_pa: f64,
 }
 
@@ -306,13 +306,13 @@ pub struct FmepReference<'a> {
 /// ```
 ///
 /// a1, a2, a3, a4, a6 are dimensionless, a5 is in N m, k5 in s/rad. The shapes are the
-/// physics.md reconstruction [F]; the constants are meant to be set by
+/// physics.md reconstruction \[F\]; the constants are meant to be set by
 /// [`Self::calibrate_to_fmep`], as NTUA did. Valve spring force while a valve is open
 /// is modelled as `F_max sin²(π ξ)` over the event (ξ ∈ [0, 1] the event fraction,
 /// `F_max = preload + rate · lift_max`), which is C¹ and zero while closed [F shape].
 /// The auxiliaries' injection-pump pulses are not modelled.
 ///
-/// Defaults (B = 140 mm engine, [F] unless noted): coefficients a1 = 7.5, a2 = 0.133,
+/// Defaults (B = 140 mm engine, \[F\] unless noted): coefficients a1 = 7.5, a2 = 0.133,
 /// a3 = 1.46, a4 = 1.36, a5 = 20 N m, a6 = 4.54, a_stribeck = 1.02: the result of
 /// [`Self::calibrate_to_fmep`] with the default shares to fmep = 1.8 bar (physics.md:
 /// 1.5–2.0 bar expected) at 1500 rpm, SAE 30 at 90 °C, for a representative fired
@@ -344,21 +344,21 @@ pub struct RezekaHenein {
     pub a6: f64,
     /// Scale of the Stribeck ring friction when that model is selected [-].
     pub a_stribeck: f64,
-    /// Cylinder bore B [m].
+    /// Cylinder bore B \[m\].
     pub bore_m: f64,
     /// Number of rings n_r [-] (top ring plus lower rings).
     pub n_rings: f64,
-    /// Ring face width w [m].
+    /// Ring face width w \[m\].
     pub ring_width_m: f64,
-    /// Ring elastic (tension) pressure p_e [Pa].
+    /// Ring elastic (tension) pressure p_e \[Pa\].
     pub ring_elastic_pressure_pa: f64,
     /// Gas pressure behind the lower rings as a fraction of the top ring's [-].
     pub lower_ring_gas_fraction: f64,
-    /// Crankcase pressure p_cc [Pa]; gas load uses p_cyl − p_cc (floored at 0).
+    /// Crankcase pressure p_cc \[Pa\]; gas load uses p_cyl − p_cc (floored at 0).
     pub crankcase_pressure_pa: f64,
-    /// Skirt wetted area A_sk [m²].
+    /// Skirt wetted area A_sk \[m²\].
     pub skirt_area_m2: f64,
-    /// Skirt clearance h_sk [m].
+    /// Skirt clearance h_sk \[m\].
     pub skirt_clearance_m: f64,
     /// Valve-train data (term 4).
     pub valve_train: ValveTrainFriction,
@@ -456,9 +456,9 @@ impl RezekaHenein {
 
     /// Terms 1–4 of one cylinder, separately [N m], signed to oppose rotation.
     ///
-    /// Inputs: `theta_cyl` this cylinder's crank angle from firing TDC [rad] (any
+    /// Inputs: `theta_cyl` this cylinder's crank angle from firing TDC \[rad\] (any
     /// range; wrapped to the 720° cycle for the valve events), `omega` crank speed
-    /// [rad/s], `p_cyl` cylinder pressure [Pa], `dxdtheta` piston dx/dθ [m/rad]
+    /// [rad/s], `p_cyl` cylinder pressure \[Pa\], `dxdtheta` piston dx/dθ [m/rad]
     /// (physics.md §4), `mu_oil` oil viscosity [Pa s]. Equations in the type docs
     /// (Rezeka & Henein SAE 840179; physics.md §7.1).
     pub fn cylinder_terms<S: Scalar>(
@@ -526,7 +526,7 @@ impl RezekaHenein {
     /// Friction torque of one cylinder, terms 1–4 summed [N m] (see the type docs for
     /// the equations, Rezeka & Henein SAE 840179 via physics.md §7.1; module docs for
     /// the sign). `theta_cyl` [rad from that cylinder's firing TDC], `omega` [rad/s],
-    /// `p_cyl` [Pa], `dxdtheta` [m/rad], `mu_oil` [Pa s].
+    /// `p_cyl` \[Pa\], `dxdtheta` [m/rad], `mu_oil` [Pa s].
     pub fn cylinder_torque<S: Scalar>(&self, theta_cyl: S, omega: S, p_cyl: S, dxdtheta: S, mu_oil: f64) -> S {
         self.cylinder_terms(theta_cyl, omega, p_cyl, dxdtheta, mu_oil).total()
     }
@@ -673,20 +673,20 @@ fn check_reference(r: &FmepReference<'_>, need_target: bool) -> Result<(), Frict
 }
 
 /// Mean friction torque of a 4-stroke engine from its fmep: `T̄ = fmep · V_d / (4π)`
-/// [N m]; fmep [Pa], V_d total swept volume [m³] (work per cycle fmep·V_d over 4π rad).
+/// [N m]; fmep \[Pa\], V_d total swept volume \[m³\] (work per cycle fmep·V_d over 4π rad).
 /// Source: definition of mean effective pressure (Heywood 1988 §2.7).
 pub fn fmep_to_mean_torque<S: Scalar>(fmep_pa: S, v_d_total_m3: f64) -> S {
     fmep_pa * (v_d_total_m3 / CYCLE_RAD)
 }
 
-/// Inverse of [`fmep_to_mean_torque`]: `fmep = 4π T̄ / V_d` [Pa]; T̄ [N m], V_d [m³]
+/// Inverse of [`fmep_to_mean_torque`]: `fmep = 4π T̄ / V_d` \[Pa\]; T̄ [N m], V_d \[m³\]
 /// (definition of mean effective pressure).
 pub fn mean_torque_to_fmep<S: Scalar>(torque_nm: S, v_d_total_m3: f64) -> S {
     torque_nm * (CYCLE_RAD / v_d_total_m3.max(1e-12))
 }
 
 /// Transient friction correction (Rakopoulos et al. 1998, eq. 2, per the source
-/// papers; physics.md §7.3 [F]): `T_fr,tr = T_fr,st · (1 + c · α/α_max)`,
+/// papers; physics.md §7.3 \[F\]): `T_fr,tr = T_fr,st · (1 + c · α/α_max)`,
 /// α = dω/dt [rad/s²].
 ///
 /// Defaults: c = 0.4 (source papers), α_max = 50 rad/s² [F: the papers do not define it;
@@ -733,7 +733,7 @@ impl TransientFriction {
 /// the high end for a 16.6 L engine).
 #[derive(Clone, Debug)]
 pub struct ChenFlynn {
-    /// Constant term C [bar].
+    /// Constant term C \[bar\].
     pub c_bar: f64,
     /// Peak-pressure coefficient A [-] (bar per bar).
     pub a: f64,
@@ -750,8 +750,8 @@ impl Default for ChenFlynn {
 }
 
 impl ChenFlynn {
-    /// fmep [Pa] = 1e5 · (C + A p_max/1e5 + B S̄p + Q S̄p²), p_max the cycle peak
-    /// cylinder pressure [Pa], S̄p = 2SN/60 the mean piston speed [m/s]
+    /// fmep \[Pa\] = 1e5 · (C + A p_max/1e5 + B S̄p + Q S̄p²), p_max the cycle peak
+    /// cylinder pressure \[Pa\], S̄p = 2SN/60 the mean piston speed [m/s]
     /// (Chen & Flynn 1965 via physics.md §7.4).
     pub fn fmep_pa<S: Scalar>(&self, p_max_pa: S, mean_piston_speed: S) -> S {
         let sp = mean_piston_speed;
@@ -760,7 +760,7 @@ impl ChenFlynn {
 
     /// Mean friction torque of a 4-stroke engine [N m]:
     /// `T_fr = fmep · V_d,total/(4π) · sgn_s(ω)`, opposing rotation (module docs);
-    /// p_max [Pa], S̄p [m/s], V_d total swept volume [m³], ω [rad/s], `omega_eps` the
+    /// p_max \[Pa\], S̄p [m/s], V_d total swept volume \[m³\], ω [rad/s], `omega_eps` the
     /// smooth-sign half-width [rad/s].
     pub fn mean_torque<S: Scalar>(
         &self,

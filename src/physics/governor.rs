@@ -26,8 +26,8 @@ pub struct GovernorParams {
 }
 
 impl GovernorParams {
-    /// Steady rack of the all-speed governor [fraction] at speed `rpm` [rpm] and speed
-    /// setting `setting_rpm` [rpm] (physics.md §10.1):
+    /// Steady rack of the all-speed governor \[fraction\] at speed `rpm` \[rpm\] and speed
+    /// setting `setting_rpm` \[rpm\] (physics.md §10.1):
     ///
     /// ```text
     /// y_ss = soft_clamp( K (N_set − N), y_min, y_max )
@@ -44,7 +44,7 @@ impl GovernorParams {
     /// `ÿ = ω_n² (y_ss − y) − 2 ζ ω_n ẏ` (Watson & Marzouk 1977; physics.md §10.1) plus the
     /// push of the idle and full-load stops ([`rack_stop_accel`]), which the set point y_ss
     /// respects but an overshooting rack would otherwise pass (the speed test reached 103.3 %).
-    /// `rack`, `y_ss` [fraction], `rack_rate` [1/s].
+    /// `rack`, `y_ss` \[fraction\], `rack_rate` [1/s].
     pub fn rack_accel<S: Scalar>(&self, rack: S, rack_rate: S, y_ss: S) -> S {
         let wn = self.omega_n;
         (y_ss - rack) * (wn * wn) - rack_rate * (2.0 * self.zeta * wn)

@@ -23,7 +23,7 @@ const T_FLOOR_K: f64 = 100.0;
 /// Pressure floor used inside the correlations [Pa].
 const P_FLOOR_PA: f64 = 100.0;
 
-/// Sutherland's law for air: `μ = 1.458e-6 T^1.5 / (T + 110.4)` [Pa s], T [K]
+/// Sutherland's law for air: `μ = 1.458e-6 T^1.5 / (T + 110.4)` [Pa s], T \[K\]
 /// (Sutherland 1893; constants for air as in White, *Viscous Fluid Flow*; physics.md §6.1).
 pub fn viscosity_sutherland<S: Scalar>(t_k: S) -> S {
     let t = soft_floor(t_k, T_FLOOR_K, 10.0);
@@ -31,7 +31,7 @@ pub fn viscosity_sutherland<S: Scalar>(t_k: S) -> S {
 }
 
 /// Heywood's power law for air and combustion products:
-/// `μ = 3.3e-7 T^0.7 / (1 + 0.027 φ)` [Pa s], T [K], φ fuel/air equivalence ratio [-]
+/// `μ = 3.3e-7 T^0.7 / (1 + 0.027 φ)` [Pa s], T \[K\], φ fuel/air equivalence ratio [-]
 /// (Heywood 1988 §4.8 / App. D; physics.md §6.1). φ is floored at 0.
 pub fn viscosity_heywood<S: Scalar>(t_k: S, phi: S) -> S {
     let t = soft_floor(t_k, T_FLOOR_K, 10.0);
@@ -49,7 +49,7 @@ pub enum GasViscosity {
 }
 
 impl GasViscosity {
-    /// Gas dynamic viscosity μ [Pa s] at T [K] and equivalence ratio φ [-], by
+    /// Gas dynamic viscosity μ [Pa s] at T \[K\] and equivalence ratio φ [-], by
     /// [`viscosity_heywood`] or [`viscosity_sutherland`] (physics.md §6.1).
     pub fn viscosity<S: Scalar>(self, t_k: S, phi: S) -> S {
         match self {
@@ -59,21 +59,21 @@ impl GasViscosity {
     }
 }
 
-/// Convective wall heat flow `Q̇ = h A (T_g − T_w)` [W], positive gas → wall;
-/// h [W/(m² K)], A [m²], T [K] (Newton's law of cooling).
+/// Convective wall heat flow `Q̇ = h A (T_g − T_w)` \[W\], positive gas → wall;
+/// h [W/(m² K)], A \[m²\], T \[K\] (Newton's law of cooling).
 pub fn wall_heat_flow<S: Scalar>(h: S, area: S, t_gas: S, t_wall: S) -> S {
     h * area * (t_gas - t_wall)
 }
 
-/// Radiative wall heat flow `Q̇ = c A (T_g⁴ − T_w⁴)` [W] (Annand 1963 form);
-/// c [W/(m² K⁴)] (e.g. 0.576 σ = 3.27e-8 for diesel combustion), A [m²], T [K].
+/// Radiative wall heat flow `Q̇ = c A (T_g⁴ − T_w⁴)` \[W\] (Annand 1963 form);
+/// c [W/(m² K⁴)] (e.g. 0.576 σ = 3.27e-8 for diesel combustion), A \[m²\], T \[K\].
 pub fn radiation_heat_flow<S: Scalar>(c_rad: S, area: S, t_gas: S, t_wall: S) -> S {
     c_rad * area * (t_gas.powi(4) - t_wall.powi(4))
 }
 
 /// Velocity scale for the prechamber heat transfer: `max(S̄p, |u_th|)`, done as
 /// `smooth_max(S̄p, smooth_abs(u_th, ε), ε)` [m/s] so that it is C∞ through throat flow
-/// reversal (physics.md §6.1, "common practice" [F]). `eps` [m/s] (e.g. 0.1).
+/// reversal (physics.md §6.1, "common practice" \[F\]). `eps` [m/s] (e.g. 0.1).
 pub fn prechamber_velocity_scale<S: Scalar>(mean_piston_speed: S, u_throat: S, eps: f64) -> S {
     smooth_max(mean_piston_speed, smooth_abs(u_throat, eps), eps)
 }
@@ -89,7 +89,7 @@ pub fn prechamber_velocity_scale<S: Scalar>(mean_piston_speed: S, u_throat: S, e
 /// (μ = 3.3e-7 T^0.7/(1 + 0.027φ)), or Sutherland's law for air.
 ///
 /// Defaults: a = 0.45 (physics.md: 0.35–0.8, 0.4–0.5 typical 4-stroke diesel; NTUA's
-/// value unknown, calibrate [F]), b = 0.7, c = 0.576 σ = 3.27e-8 W/(m² K⁴) during
+/// value unknown, calibrate \[F\]), b = 0.7, c = 0.576 σ = 3.27e-8 W/(m² K⁴) during
 /// combustion and 0 otherwise (Annand's diesel value, radiation only while burning),
 /// Pr = 0.7, velocity floor 0.01 m/s (keeps Re > 0 at standstill).
 #[derive(Clone, Debug)]
@@ -127,9 +127,9 @@ impl Default for Annand {
 impl Annand {
     /// Convective coefficient `h = a (k/L) Re^b` [W/(m² K)] (Annand 1963).
     ///
-    /// `p` [Pa], `t_gas` [K], `r_gas` specific gas constant [J/(kg K)], `cp` [J/(kg K)],
+    /// `p` \[Pa\], `t_gas` \[K\], `r_gas` specific gas constant [J/(kg K)], `cp` [J/(kg K)],
     /// `phi` equivalence ratio [-] (only for the Heywood viscosity), `velocity` the
-    /// velocity scale [m/s] (S̄p for the cylinder), `length` the length scale [m]
+    /// velocity scale [m/s] (S̄p for the cylinder), `length` the length scale \[m\]
     /// (bore for the cylinder).
     #[allow(clippy::too_many_arguments)]
     pub fn h<S: Scalar>(&self, p: S, t_gas: S, r_gas: S, cp: S, phi: S, velocity: S, length: f64) -> S {
@@ -145,7 +145,7 @@ impl Annand {
 
     /// Prechamber variant: [`Self::h`] with velocity `max(S̄p, |u_th|)`
     /// ([`prechamber_velocity_scale`], 0.1 m/s smoothing) and length `d_pc`, the
-    /// prechamber equivalent diameter [m] (physics.md §6.1 [F: common practice]).
+    /// prechamber equivalent diameter \[m\] (physics.md §6.1 [F: common practice]).
     /// `u_throat` [m/s] is the throat velocity ṁ_th/(ρ_up C_d A_th) of either sign.
     #[allow(clippy::too_many_arguments)]
     pub fn h_prechamber<S: Scalar>(
@@ -173,8 +173,8 @@ impl Annand {
         w * (self.c_rad_combustion - self.c_rad_other) + self.c_rad_other
     }
 
-    /// Total Annand wall heat flow `h A (T − T_w) + c(w) A (T⁴ − T_w⁴)` [W], positive
-    /// gas → wall; h from [`Self::h`] [W/(m² K)], A [m²], T [K], w as in
+    /// Total Annand wall heat flow `h A (T − T_w) + c(w) A (T⁴ − T_w⁴)` \[W\], positive
+    /// gas → wall; h from [`Self::h`] [W/(m² K)], A \[m²\], T \[K\], w as in
     /// [`Self::radiation_constant`].
     pub fn heat_flow<S: Scalar>(&self, h: S, area: S, t_gas: S, t_wall: S, combustion_weight: S) -> S {
         wall_heat_flow(h, area, t_gas, t_wall)
@@ -196,13 +196,13 @@ pub enum WoschniPhase {
 /// Reference state for Woschni's combustion velocity term, usually taken at IVC.
 #[derive(Clone, Debug)]
 pub struct WoschniReference {
-    /// Swept volume of the cylinder V_d [m³].
+    /// Swept volume of the cylinder V_d \[m³\].
     pub v_d_m3: f64,
-    /// Reference pressure p_r [Pa].
+    /// Reference pressure p_r \[Pa\].
     pub p_r_pa: f64,
-    /// Reference temperature T_r [K].
+    /// Reference temperature T_r \[K\].
     pub t_r_k: f64,
-    /// Reference volume V_r [m³].
+    /// Reference volume V_r \[m³\].
     pub v_r_m3: f64,
 }
 
@@ -260,7 +260,7 @@ impl Default for Woschni {
 }
 
 impl Woschni {
-    /// Motored pressure `p_mot = p_r (V_r/V)^n` [Pa]; p_r [Pa], V_r, V [m³]
+    /// Motored pressure `p_mot = p_r (V_r/V)^n` \[Pa\]; p_r \[Pa\], V_r, V \[m³\]
     /// (Woschni 1967; n = `motored_n`). V is floored at 1e-9 m³.
     pub fn motored_pressure<S: Scalar>(&self, p_r_pa: f64, v_r_m3: f64, v_m3: S) -> S {
         let v = soft_floor(v_m3, 1e-9, 0.0);
@@ -282,7 +282,7 @@ impl Woschni {
     }
 
     /// Characteristic gas velocity `w = C1 S̄p + C2 V_d T_r/(p_r V_r) (p − p_mot)` [m/s]
-    /// (Woschni 1967; physics.md §6.2); p, p_mot [Pa], S̄p [m/s], reference state `r` in SI.
+    /// (Woschni 1967; physics.md §6.2); p, p_mot \[Pa\], S̄p [m/s], reference state `r` in SI.
     pub fn velocity<S: Scalar>(
         &self,
         phase: WoschniPhase,
@@ -299,7 +299,7 @@ impl Woschni {
     }
 
     /// Heat-transfer coefficient `h = 3.26 B^−0.2 p[kPa]^0.8 T^−0.55 w^0.8` [W/(m² K)]
-    /// (Woschni 1967; physics.md §6.2); bore [m], p [Pa] (converted to kPa), T [K], w from
+    /// (Woschni 1967; physics.md §6.2); bore \[m\], p \[Pa\] (converted to kPa), T \[K\], w from
     /// [`Self::velocity`].
     #[allow(clippy::too_many_arguments)]
     pub fn h<S: Scalar>(
@@ -320,9 +320,9 @@ impl Woschni {
 
     /// Prechamber variant: the gas velocity is `max(w, |u_th|)` (smooth, 0.1 m/s) with
     /// w from [`Self::velocity`] and u_th the throat velocity [m/s], and the length is
-    /// the prechamber equivalent diameter `d_pc` [m]; otherwise as [`Self::h`] [W/(m² K)].
+    /// the prechamber equivalent diameter `d_pc` \[m\]; otherwise as [`Self::h`] [W/(m² K)].
     /// This carries over to Woschni the prechamber practice physics.md §6.1 gives for
-    /// Annand [F]; the project's construction, not a published Woschni variant.
+    /// Annand \[F\]; the project's construction, not a published Woschni variant.
     #[allow(clippy::too_many_arguments)]
     pub fn h_prechamber<S: Scalar>(
         &self,
@@ -352,9 +352,9 @@ impl Woschni {
 /// h_c = 5000 W/(m² K) (physics.md §6.3 table, mid-range [L/F]).
 #[derive(Clone, Debug)]
 pub struct WallParams {
-    /// Surface area A [m²].
+    /// Surface area A \[m²\].
     pub area_m2: f64,
-    /// Wall thickness Δx [m].
+    /// Wall thickness Δx \[m\].
     pub thickness_m: f64,
     /// Thermal conductivity k_w [W/(m K)].
     pub conductivity_w_m_k: f64,
@@ -394,7 +394,7 @@ impl WallParams {
 
     /// Oil-cooled aluminium-alloy piston crown of area `area_m2`: Δx 15 mm,
     /// k 150 W/(m K), ρ c = 2700 × 900, underside h_c 1000 W/(m² K) (physics.md §6.3;
-    /// oil film value [F]).
+    /// oil film value \[F\]).
     pub fn aluminium_piston(area_m2: f64) -> Self {
         Self {
             area_m2,
@@ -421,8 +421,8 @@ impl WallParams {
         (0.5 * self.density_kg_m3 * self.specific_heat_j_kg_k * self.area_m2 * self.thickness_m).max(1e-9)
     }
 
-    /// Steady node temperatures (T_wg, T_wc) [K] for a constant gas-side heat flow
-    /// `q_gas_w` [W] and coolant temperature `t_cool` [K]: series resistances (physics.md
+    /// Steady node temperatures (T_wg, T_wc) \[K\] for a constant gas-side heat flow
+    /// `q_gas_w` \[W\] and coolant temperature `t_cool` \[K\]: series resistances (physics.md
     /// §6.3), `T_wc = T_cool + Q/(h_c A)`, `T_wg = T_wc + Q Δx/(k A)`.
     pub fn steady_temperatures(&self, q_gas_w: f64, t_cool: f64) -> (f64, f64) {
         let t_wc = t_cool + q_gas_w / self.coolant_conductance().max(1e-12);
@@ -430,7 +430,7 @@ impl WallParams {
         (t_wg, t_wc)
     }
 
-    /// Slow time constant of the wall [s]: the smaller-magnitude eigenvalue of the
+    /// Slow time constant of the wall \[s\]: the smaller-magnitude eigenvalue of the
     /// two-node system, `τ = 1/λ_min`. For a thin wall this tends to the physics.md
     /// lumped value C_w R_total.
     pub fn time_constant_s(&self) -> f64 {
@@ -453,8 +453,8 @@ impl WallParams {
 /// C/2 · dT_wc/dt = (k A/Δx)(T_wg − T_wc) − h_c A (T_wc − T_cool),   C = ρ c A Δx
 /// ```
 ///
-/// `q_gas_w` heat flow from the gas into this surface [W] (instantaneous or
-/// cycle-mean), T [K]. Returns (dT_wg/dt, dT_wc/dt) [K/s]. At steady state the nodes
+/// `q_gas_w` heat flow from the gas into this surface \[W\] (instantaneous or
+/// cycle-mean), T \[K\]. Returns (dT_wg/dt, dT_wc/dt) [K/s]. At steady state the nodes
 /// sit at [`WallParams::steady_temperatures`]. The gas-side node is the surface
 /// temperature to use in `h A (T − T_wg)`.
 pub fn wall_node_rates<S: Scalar>(q_gas_w: S, t_wg: S, t_wc: S, t_cool: f64, wall: &WallParams) -> (S, S) {

@@ -2,16 +2,16 @@
 
 use crate::scalar::Scalar;
 
-/// Geometry of one cylinder's slider-crank [SI].
+/// Geometry of one cylinder's slider-crank \[SI\].
 #[derive(Clone, Debug)]
 pub struct CrankGeometry {
-    /// Bore B [m].
+    /// Bore B \[m\].
     pub bore: f64,
-    /// Stroke S [m].
+    /// Stroke S \[m\].
     pub stroke: f64,
-    /// Connecting-rod length l [m].
+    /// Connecting-rod length l \[m\].
     pub conrod: f64,
-    /// Total clearance volume V_c (main chamber + prechamber) [m³].
+    /// Total clearance volume V_c (main chamber + prechamber) \[m³\].
     pub v_clearance: f64,
 }
 
@@ -21,7 +21,7 @@ pub struct CrankGeometry {
 pub struct Slider<S> {
     /// sin θ [-].
     pub sin: S,
-    /// Displacement from TDC x [m].
+    /// Displacement from TDC x \[m\].
     pub x: S,
     /// dx/dθ [m/rad].
     pub dx: S,
@@ -30,29 +30,29 @@ pub struct Slider<S> {
 }
 
 impl CrankGeometry {
-    /// From bore, stroke, rod [m] and compression ratio CR [-]: V_c = V_d/(CR − 1) [m³]
+    /// From bore, stroke, rod \[m\] and compression ratio CR [-]: V_c = V_d/(CR − 1) \[m³\]
     /// (definition of CR, CR = (V_d + V_c)/V_c).
     pub fn new(bore: f64, stroke: f64, conrod: f64, compression_ratio: f64) -> Self {
         let vd = std::f64::consts::PI / 4.0 * bore * bore * stroke;
         Self { bore, stroke, conrod, v_clearance: vd / (compression_ratio - 1.0) }
     }
-    /// Piston area A_p = πB²/4 [m²] (definition).
+    /// Piston area A_p = πB²/4 \[m²\] (definition).
     pub fn piston_area(&self) -> f64 {
         std::f64::consts::PI / 4.0 * self.bore * self.bore
     }
-    /// Swept volume V_d = A_p S [m³] (definition).
+    /// Swept volume V_d = A_p S \[m³\] (definition).
     pub fn swept_volume(&self) -> f64 {
         self.piston_area() * self.stroke
     }
-    /// Piston displacement from TDC, x(θ) = r(1 − cosθ) + l(1 − sqrt(1 − λ² sin²θ)) [m];
-    /// θ from firing TDC [rad], r = S/2, λ = r/l (physics.md §4).
+    /// Piston displacement from TDC, x(θ) = r(1 − cosθ) + l(1 − sqrt(1 − λ² sin²θ)) \[m\];
+    /// θ from firing TDC \[rad\], r = S/2, λ = r/l (physics.md §4).
     pub fn displacement<S: Scalar>(&self, theta: S) -> S {
         let r = 0.5 * self.stroke;
         let lam = r / self.conrod;
         let s = theta.sin();
         (-theta.cos() + 1.0) * r + (-(-(s * s) * (lam * lam) + 1.0).sqrt() + 1.0) * self.conrod
     }
-    /// dx/dθ = r sinθ [1 + λ cosθ / sqrt(1 − λ² sin²θ)] [m/rad], θ [rad] (physics.md §4).
+    /// dx/dθ = r sinθ [1 + λ cosθ / sqrt(1 − λ² sin²θ)] [m/rad], θ \[rad\] (physics.md §4).
     pub fn dx_dtheta<S: Scalar>(&self, theta: S) -> S {
         let r = 0.5 * self.stroke;
         let lam = r / self.conrod;
@@ -60,7 +60,7 @@ impl CrankGeometry {
         s * r * (c * lam / (-(s * s) * (lam * lam) + 1.0).sqrt() + 1.0)
     }
     /// d²x/dθ² = r [cosθ + (λ cos2θ + λ³ sin⁴θ)/(1 − λ² sin²θ)^(3/2)] [m/rad²] (exact),
-    /// θ [rad] (physics.md §4).
+    /// θ \[rad\] (physics.md §4).
     pub fn d2x_dtheta2<S: Scalar>(&self, theta: S) -> S {
         let r = 0.5 * self.stroke;
         let lam = r / self.conrod;
@@ -89,16 +89,16 @@ impl CrankGeometry {
             d2x: (c + (c2 * lam + s2 * s2 * lam.powi(3)) / (q * sq)) * r,
         }
     }
-    /// Cylinder volume V(θ) = V_c + A_p x(θ) [m³], θ [rad] (physics.md §4).
+    /// Cylinder volume V(θ) = V_c + A_p x(θ) \[m³\], θ \[rad\] (physics.md §4).
     pub fn volume<S: Scalar>(&self, theta: S) -> S {
         self.volume_at_displacement(self.displacement(theta))
     }
-    /// Cylinder volume V = V_c + A_p x [m³] at piston displacement x [m] (e.g. a
+    /// Cylinder volume V = V_c + A_p x \[m³\] at piston displacement x \[m\] (e.g. a
     /// [`Slider`]'s).
     pub fn volume_at_displacement<S: Scalar>(&self, x: S) -> S {
         x * self.piston_area() + self.v_clearance
     }
-    /// dV/dθ = A_p dx/dθ [m³/rad], θ [rad] (physics.md §4).
+    /// dV/dθ = A_p dx/dθ [m³/rad], θ \[rad\] (physics.md §4).
     pub fn dv_dtheta<S: Scalar>(&self, theta: S) -> S {
         self.dx_dtheta(theta) * self.piston_area()
     }

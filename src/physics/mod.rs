@@ -1,13 +1,13 @@
 //! Pure physics submodels of the engine (no state, no I/O).
 //!
-//! Every function is generic over [`Scalar`](crate::scalar::Scalar) so that the engine's
+//! Every function is generic over [`Scalar`] so that the engine's
 //! right-hand side can be differentiated by forward-mode AD. Branches only test real
 //! parts, and every non-smooth operation (clamp, |x|, sign, powers near zero) goes
 //! through the helpers below, which are either C¹ or at least continuous and never
 //! produce NaN for finite inputs. SI units throughout (Pa, K, m, kg, s, rad/s, J, W).
 //!
 //! The physics reference is `shared/physics.md`; section numbers (§) in the doc comments
-//! refer to it. Constants tagged [F] there are unconfirmed and kept as parameters.
+//! refer to it. Constants tagged \[F\] there are unconfirmed and kept as parameters.
 
 pub mod brake;
 pub mod combustion;

@@ -3,7 +3,7 @@
 //! `μ(T) = C1 · exp(C2 / (T_C + C3))` with μ in Pa s, T_C the oil temperature in °C,
 //! C2 and C3 in °C. Monograde constants: Seireg & Dandage (1982), as reproduced in
 //! Shigley's *Mechanical Engineering Design* (journal-bearing chapter), converted to SI
-//! and °C in physics.md §8.1 [V]. Multigrade constants: Vogel fits made for physics.md
+//! and °C in physics.md §8.1 \[V\]. Multigrade constants: Vogel fits made for physics.md
 //! §8.2 through typical commercial KV40/KV100 data and a Walther extrapolation to
 //! 150 °C (about ±15 % uncertainty, low-shear values) [F inputs].
 
@@ -30,11 +30,11 @@ pub enum OilGrade {
     Sae40,
     /// SAE 50 monograde (Seireg & Dandage).
     Sae50,
-    /// SAE 10W-30 multigrade (physics.md fit, [F] inputs).
+    /// SAE 10W-30 multigrade (physics.md fit, \[F\] inputs).
     Sae10W30,
-    /// SAE 15W-40 multigrade (physics.md fit, [F] inputs).
+    /// SAE 15W-40 multigrade (physics.md fit, \[F\] inputs).
     Sae15W40,
-    /// SAE 20W-50 multigrade (physics.md fit, [F] inputs).
+    /// SAE 20W-50 multigrade (physics.md fit, \[F\] inputs).
     Sae20W50,
 }
 
@@ -115,7 +115,7 @@ impl OilGrade {
 
 impl VogelConstants {
     /// Vogel viscosity `μ = C1 exp(C2/(T_C + C3))` [Pa s] at oil temperature
-    /// `t_oil_k` [K] (converted to °C, clamped below at −40 °C so μ stays finite).
+    /// `t_oil_k` \[K\] (converted to °C, clamped below at −40 °C so μ stays finite).
     /// Generic so an oil-temperature state can be differentiated.
     /// Source: Vogel equation, constants per physics.md §8.
     pub fn viscosity<S: Scalar>(&self, t_oil_k: S) -> S {
@@ -127,7 +127,7 @@ impl VogelConstants {
     }
 }
 
-/// Dynamic viscosity μ [Pa s] of `grade` at oil temperature `t_oil_k` [K]:
+/// Dynamic viscosity μ [Pa s] of `grade` at oil temperature `t_oil_k` \[K\]:
 /// `μ = C1 exp(C2/(T_C + C3))`, T_C = T − 273.15 °C (Vogel; Seireg & Dandage 1982
 /// constants for monogrades, physics.md §8.2 fits for multigrades). Temperatures below
 /// −40 °C are clamped to −40 °C.

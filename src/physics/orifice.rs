@@ -6,9 +6,9 @@ use crate::scalar::{Scalar, c};
 /// Upstream (donor) stagnation state of a flow.
 #[derive(Clone, Copy, Debug)]
 pub struct Donor<S> {
-    /// Pressure [Pa].
+    /// Pressure \[Pa\].
     pub p: S,
-    /// Temperature [K].
+    /// Temperature \[K\].
     pub t: S,
     /// Gas constant [J/kg/K].
     pub r: S,
@@ -27,7 +27,7 @@ pub const PR_LINEAR: f64 = 0.995;
 /// unchoked: `p0/sqrt(R T0) · pr^(1/γ) · sqrt(2γ/(γ−1) · (1 − pr^((γ−1)/γ)))`,
 /// choked (pr ≤ (2/(γ+1))^(γ/(γ−1))): `p0/sqrt(R T0) · sqrt(γ) (2/(γ+1))^((γ+1)/(2(γ−1)))`,
 /// and for pr > [`PR_LINEAR`] the unchoked value at PR_LINEAR scaled by (1 − pr)/(1 − PR_LINEAR).
-/// pr = p_down/p0, `p_down` [Pa], donor state in SI (Heywood 1988 App. C eqs. C.8–C.9;
+/// pr = p_down/p0, `p_down` \[Pa\], donor state in SI (Heywood 1988 App. C eqs. C.8–C.9;
 /// physics.md §3.1, linear branch §3.3 option 3).
 pub fn mass_flux_forward<S: Scalar>(up: &Donor<S>, p_down: S) -> S {
     let g = up.gamma;
@@ -54,7 +54,7 @@ pub fn mass_flux_forward<S: Scalar>(up: &Donor<S>, p_down: S) -> S {
     base * psi
 }
 
-/// Signed mass flow from side `a` to side `b` through effective area `cda` = C_d·A [m²]
+/// Signed mass flow from side `a` to side `b` through effective area `cda` = C_d·A \[m²\]
 /// [kg/s]: positive from a to b. The donor is the higher-pressure side (reverse flow):
 /// `ṁ = sign(p_a − p_b) · C_d A · Φ(donor, p_downstream)`, Φ = [`mass_flux_forward`]
 /// (physics.md §3.1). Returns the flow and whether `a` was the donor.

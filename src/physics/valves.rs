@@ -2,12 +2,12 @@
 
 use crate::scalar::Scalar;
 
-/// One valve set of a cylinder [SI].
+/// One valve set of a cylinder \[SI\].
 #[derive(Clone, Debug)]
 pub struct ValveGeometry {
-    /// Valve head diameter [m].
+    /// Valve head diameter \[m\].
     pub diameter: f64,
-    /// Maximum lift [m].
+    /// Maximum lift \[m\].
     pub max_lift: f64,
     /// Discharge coefficient on the curtain area.
     pub cd: f64,
@@ -18,7 +18,7 @@ pub struct ValveGeometry {
 }
 
 impl ValveGeometry {
-    /// Harmonic lift L(ξ) = L_max sin²(πξ), ξ = (θ − θ_open)/duration ∈ [0, 1], zero outside [m].
+    /// Harmonic lift L(ξ) = L_max sin²(πξ), ξ = (θ − θ_open)/duration ∈ [0, 1], zero outside \[m\].
     /// Zero slope at opening and closing (no cam data exist for the MWM; physics.md §3.2).
     /// `since_open` θ − θ_open [rad of crank angle].
     pub fn lift<S: Scalar>(&self, since_open: S) -> S {
@@ -29,7 +29,7 @@ impl ValveGeometry {
         let s = (xi * std::f64::consts::PI).sin();
         s * s * self.max_lift
     }
-    /// Effective flow area C_d·n·π D L (curtain area) [m²], limited by the port area
+    /// Effective flow area C_d·n·π D L (curtain area) \[m²\], limited by the port area
     /// πD²/4 per valve, which the curtain reaches at L = D/4; `since_open` [rad of crank
     /// angle]. Curtain reference area and port limit: physics.md §3.2 (the port limit here
     /// takes the head diameter D and no stem instead of (π/4)(D_p² − D_s²); the blend of

@@ -1,4 +1,4 @@
-//! `dieselsim calibrate`: fit the unconfirmed ([F]) constants of an engine model to the
+//! `dieselsim calibrate`: fit the unconfirmed (\[F\]) constants of an engine model to the
 //! 1998 paper's steady-state targets by bounded Levenberg–Marquardt ([`crate::fit`]).
 //!
 //! Only steady operating points are used, as the paper did ("the steady-state measurements
@@ -19,17 +19,17 @@ use std::path::Path;
 pub enum Quantity {
     /// Net brake torque [N m].
     TorqueNm,
-    /// Brake power [kW].
+    /// Brake power \[kW\].
     PowerKw,
     /// Brake specific fuel consumption [g/kWh].
     BsfcGKwh,
-    /// Boost pressure, absolute [bar].
+    /// Boost pressure, absolute \[bar\].
     BoostBar,
-    /// Turbocharger speed [krpm].
+    /// Turbocharger speed \[krpm\].
     TcSpeedKrpm,
     /// Engine fuel flow [kg/h] (bsfc × power).
     FuelKgH,
-    /// Largest main-chamber pressure of the cycle [bar].
+    /// Largest main-chamber pressure of the cycle \[bar\].
     PmaxBar,
 }
 
@@ -53,7 +53,7 @@ impl Quantity {
 pub struct Target {
     /// What it is.
     pub name: &'static str,
-    /// Operating point: speed [rpm].
+    /// Operating point: speed \[rpm\].
     pub speed_rpm: f64,
     /// Operating point: load [% of the full-load torque curve]; above 100 means the rack
     /// is at its stop (the engine gives what full fuelling gives).
@@ -459,10 +459,10 @@ pub fn calibrate(
     })
 }
 
-/// Target of the dynamics stage: the 10→50 % test's boost response delay [cycles] (the
+/// Target of the dynamics stage: the 10→50 % test's boost response delay \[cycles\] (the
 /// paper: boost and turbocharger speed respond after about 1.2 s, 12 cycles).
 pub const BOOST_DELAY_CYCLES: f64 = 12.0;
-/// Target of the dynamics stage: the 10→50 % test's final speed droop [rpm] (paper: ≈25).
+/// Target of the dynamics stage: the 10→50 % test's final speed droop \[rpm\] (paper: ≈25).
 pub const FINAL_DROOP_RPM: f64 = 25.0;
 /// Brake fill time constants tried [s]: the boost delay is a whole number of cycles, not
 /// a smooth function, so it is searched on a grid rather than by LM.
@@ -471,13 +471,13 @@ const BRAKE_TAU_GRID_S: [f64; 7] = [1.0, 1.5, 2.0, 2.5, 3.0, 3.5, 4.0];
 /// One 10→50 % run of the dynamics stage.
 #[derive(Clone, Debug, Serialize)]
 pub struct DynamicsRun {
-    /// Brake fill time constant [s].
+    /// Brake fill time constant \[s\].
     pub brake_fill_time_constant_s: f64,
     /// Governor gain [% rack per rpm].
     pub governor_gain_pct_per_rpm: f64,
-    /// Boost response delay [cycles] (10 % of the boost change).
+    /// Boost response delay \[cycles\] (10 % of the boost change).
     pub boost_delay_cycles: f64,
-    /// Final speed droop [rpm].
+    /// Final speed droop \[rpm\].
     pub final_droop_rpm: f64,
 }
 

@@ -54,7 +54,7 @@ pub struct Simulation {
     pub omega0: f64,
     /// Initial load [fraction of full-load torque].
     pub load0: f64,
-    /// Transient duration [s].
+    /// Transient duration \[s\].
     pub duration: f64,
     /// Solver settings.
     pub solver: SolverOptions,
@@ -64,7 +64,7 @@ pub struct Simulation {
     pub traces: bool,
     /// Show a progress bar (only on a terminal).
     pub progress: bool,
-    /// Fault injection for tests of the failure path: (transient time [s], state index)
+    /// Fault injection for tests of the failure path: (transient time \[s\], state index)
     /// whose rate becomes NaN from then on. None in normal runs.
     pub fault_nan: Option<(f64, usize)>,
     /// Start the transient from this state instead of searching the steady state.

@@ -13,19 +13,19 @@ use std::f64::consts::PI;
 pub struct CycleRecord {
     /// Cycle number from the start of the transient (steady-search cycles are negative).
     pub cycle: i64,
-    /// Time at the end of the cycle, from the start of the transient [s].
+    /// Time at the end of the cycle, from the start of the transient \[s\].
     pub t_s: f64,
-    /// Mean speed over the cycle [rpm].
+    /// Mean speed over the cycle \[rpm\].
     pub speed_rpm: f64,
     /// Rack at the end of the cycle [%].
     pub rack_pct: f64,
     /// Mean intake-manifold (boost) pressure [bar abs].
     pub boost_bar: f64,
-    /// Mean turbocharger speed [rpm].
+    /// Mean turbocharger speed \[rpm\].
     pub tc_speed_rpm: f64,
-    /// Mean indicated mean effective pressure over the cylinders [bar].
+    /// Mean indicated mean effective pressure over the cylinders \[bar\].
     pub imep_bar: f64,
-    /// Brake mean effective pressure [bar].
+    /// Brake mean effective pressure \[bar\].
     pub bmep_bar: f64,
     /// Mean brake torque [N m].
     pub brake_torque_nm: f64,
@@ -33,11 +33,11 @@ pub struct CycleRecord {
     pub afr: f64,
     /// Bosch smoke number from the AFR.
     pub smoke_bsn: f64,
-    /// Fuel injected per cylinder [mg].
+    /// Fuel injected per cylinder \[mg\].
     pub fuel_mg: Vec<f64>,
-    /// Peak main-chamber pressure per cylinder [bar].
+    /// Peak main-chamber pressure per cylinder \[bar\].
     pub pmax_bar: Vec<f64>,
-    /// Peak prechamber pressure per cylinder [bar] (IDI).
+    /// Peak prechamber pressure per cylinder \[bar\] (IDI).
     pub pmax_pre_bar: Vec<f64>,
     /// Energy residual of the cycle relative to the fuel energy burned in it [-].
     pub energy_rel_error: f64,
@@ -55,25 +55,25 @@ pub struct CycleRecord {
 /// One 1 °CA trace sample.
 #[derive(Clone, Debug)]
 pub struct TraceRow {
-    /// Time from the start of the transient [s].
+    /// Time from the start of the transient \[s\].
     pub t_s: f64,
     /// Crank angle [°], unwrapped, 0 at cylinder 1 firing TDC of the first cycle.
     pub crank_deg: f64,
-    /// Speed [rpm].
+    /// Speed \[rpm\].
     pub speed_rpm: f64,
     /// Rack [%].
     pub rack_pct: f64,
-    /// Boost [bar].
+    /// Boost \[bar\].
     pub boost_bar: f64,
-    /// Turbocharger speed [rpm].
+    /// Turbocharger speed \[rpm\].
     pub tc_speed_rpm: f64,
-    /// Intake-manifold (boost) temperature [K].
+    /// Intake-manifold (boost) temperature \[K\].
     pub t_boost_k: f64,
-    /// Exhaust-manifold temperature, mean of the branches [K].
+    /// Exhaust-manifold temperature, mean of the branches \[K\].
     pub t_exh_k: f64,
-    /// Main-chamber pressure per cylinder [bar].
+    /// Main-chamber pressure per cylinder \[bar\].
     pub p_cyl_bar: Vec<f64>,
-    /// Prechamber pressure per cylinder [bar].
+    /// Prechamber pressure per cylinder \[bar\].
     pub p_pre_bar: Vec<f64>,
 }
 
@@ -118,11 +118,11 @@ fn flow_correction(e: &Engine, env: &Environment) -> f64 {
 /// Accumulates samples of the cycle under way.
 #[derive(Clone, Debug)]
 pub struct Recorder {
-    /// Crank angle of the next cycle boundary [rad].
+    /// Crank angle of the next cycle boundary \[rad\].
     pub next_boundary: f64,
     /// State at the last boundary.
     pub boundary_y: Vec<f64>,
-    /// Time at the last boundary [s].
+    /// Time at the last boundary \[s\].
     pub boundary_t: f64,
     /// Next 1 °CA grid angle [°].
     next_grid_deg: f64,
@@ -132,11 +132,11 @@ pub struct Recorder {
     tc_sum: f64,
     comp_pr_sum: f64,
     samples: usize,
-    /// Fuel injected per cylinder this cycle [kg] (filled at SOI events).
+    /// Fuel injected per cylinder this cycle \[kg\] (filled at SOI events).
     pub fuel: Vec<f64>,
-    /// Air trapped at IVC this cycle [kg] (filled at IVC events).
+    /// Air trapped at IVC this cycle \[kg\] (filled at IVC events).
     pub air: f64,
-    /// Fuel of the IVC-matched injections [kg].
+    /// Fuel of the IVC-matched injections \[kg\].
     pub fuel_total: f64,
     /// Completed cycles.
     pub cycles: Vec<CycleRecord>,
@@ -144,9 +144,9 @@ pub struct Recorder {
     pub traces: Option<Vec<TraceRow>>,
     /// Cycle number given to the next completed cycle.
     pub next_cycle_number: i64,
-    /// Time origin of the outputs [s].
+    /// Time origin of the outputs \[s\].
     pub t_origin: f64,
-    /// Crank-angle origin of the traces [rad].
+    /// Crank-angle origin of the traces \[rad\].
     pub theta_origin: f64,
 }
 
@@ -196,7 +196,7 @@ impl Recorder {
 
     /// Observe the step (t0, t1]: sample every whole degree and close cycles at boundaries.
     /// `env` gives the compressor inlet state of the cycle's map point; `th0` and `y1` are
-    /// the crank angle at t0 [rad] and the state at t1.
+    /// the crank angle at t0 \[rad\] and the state at t1.
     #[allow(clippy::too_many_arguments)] // the step's two ends, its interpolant, the engine
     pub fn observe(
         &mut self,
@@ -331,7 +331,7 @@ impl Recorder {
         self.fuel_total = 0.0;
     }
 
-    /// Record the start of injection of cylinder `k` with `fuel` [kg].
+    /// Record the start of injection of cylinder `k` with `fuel` \[kg\].
     pub fn on_soi(&mut self, k: usize, fuel: f64) {
         self.fuel[k] += fuel;
         self.fuel_total += fuel;

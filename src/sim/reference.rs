@@ -24,15 +24,15 @@ pub const SAFETY: f64 = 10.0;
 pub struct CycleEstimate {
     /// Cycle number.
     pub cycle: i64,
-    /// Speed [rpm].
+    /// Speed \[rpm\].
     pub speed_rpm: f64,
-    /// Boost [bar].
+    /// Boost \[bar\].
     pub boost_bar: f64,
-    /// Turbocharger speed [rpm].
+    /// Turbocharger speed \[rpm\].
     pub tc_speed_rpm: f64,
-    /// imep [bar].
+    /// imep \[bar\].
     pub imep_bar: f64,
-    /// Peak pressure per cylinder [bar].
+    /// Peak pressure per cylinder \[bar\].
     pub pmax_bar: Vec<f64>,
 }
 

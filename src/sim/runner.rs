@@ -27,7 +27,7 @@ pub struct SteadyReport {
     pub tolerance: f64,
     /// Rack at the steady point [%].
     pub rack_pct: f64,
-    /// Speed [rpm].
+    /// Speed \[rpm\].
     pub speed_rpm: f64,
     /// Brake torque demanded [N m].
     pub torque_nm: f64,
@@ -35,15 +35,15 @@ pub struct SteadyReport {
     pub net_torque_nm: f64,
     /// Whether the rack sat at a stop, so the demanded torque could not be met.
     pub rack_limited: bool,
-    /// Boost [bar].
+    /// Boost \[bar\].
     pub boost_bar: f64,
-    /// Turbocharger speed [rpm].
+    /// Turbocharger speed \[rpm\].
     pub tc_speed_rpm: f64,
-    /// Mean peak pressure over the cylinders [bar].
+    /// Mean peak pressure over the cylinders \[bar\].
     pub pmax_bar: f64,
     /// Brake specific fuel consumption [g/kWh].
     pub bsfc_g_kwh: f64,
-    /// Brake power [kW].
+    /// Brake power \[kW\].
     pub power_kw: f64,
     /// Trapped AFR.
     pub afr: f64,
@@ -53,7 +53,7 @@ pub struct SteadyReport {
 /// runs compared in a study start from the very same point.
 #[derive(Clone, Debug)]
 pub struct StartState {
-    /// Solver time [s].
+    /// Solver time \[s\].
     pub t: f64,
     /// State.
     pub y: Vec<f64>,
@@ -73,7 +73,7 @@ pub struct EventRecord {
     /// Angle a crank-angle event was scheduled for [rad, unwrapped]; None for ignition,
     /// which the delay integral decides.
     pub scheduled: Option<f64>,
-    /// Angle at which the solver located it [rad].
+    /// Angle at which the solver located it \[rad\].
     pub located: f64,
     /// Whether it happened in the transient (else in the steady search).
     pub transient: bool,
@@ -109,7 +109,7 @@ pub struct RunResult {
     /// The transient's start state (to start other runs from the same point).
     pub start: Option<StartState>,
     /// Wall time of the transient alone, from the end of the steady search (or the given
-    /// start state) to the end of the run [s]; `stats.wall_time_s` includes the search.
+    /// start state) to the end of the run \[s\]; `stats.wall_time_s` includes the search.
     pub transient_wall_time_s: Option<f64>,
 }
 

@@ -50,19 +50,19 @@ impl StudyCase {
 /// Errors of a run against a reference run, per channel (maximum absolute differences).
 #[derive(Clone, Debug, Default, Serialize)]
 pub struct ChannelErrors {
-    /// Per-cycle mean speed [rpm].
+    /// Per-cycle mean speed \[rpm\].
     pub speed_rpm: f64,
-    /// Per-cycle mean boost [bar].
+    /// Per-cycle mean boost \[bar\].
     pub boost_bar: f64,
-    /// Per-cycle mean turbocharger speed [rpm].
+    /// Per-cycle mean turbocharger speed \[rpm\].
     pub tc_speed_rpm: f64,
-    /// Per-cycle, per-cylinder peak pressure [bar].
+    /// Per-cycle, per-cylinder peak pressure \[bar\].
     pub pmax_bar: f64,
-    /// Per-cycle imep [bar].
+    /// Per-cycle imep \[bar\].
     pub imep_bar: f64,
-    /// Final speed droop [rpm].
+    /// Final speed droop \[rpm\].
     pub final_droop_rpm: f64,
-    /// Cylinder pressure at every °CA (needs traces) [bar].
+    /// Cylinder pressure at every °CA (needs traces) \[bar\].
     pub p_cyl_bar: f64,
     /// Event angles: largest difference of the located angle of the same event (cylinder, kind
     /// and occurrence) [°CA].
@@ -134,7 +134,7 @@ pub struct StudyRow {
     pub events: usize,
     /// Transient events (for the missed/duplicated check against the reference).
     pub transient_events: usize,
-    /// Wall time of the run [s].
+    /// Wall time of the run \[s\].
     pub wall_time_s: f64,
     /// The run's failure, if any.
     pub error: Option<String>,
@@ -605,12 +605,12 @@ pub struct ScalingRow {
     pub linear_algebra: String,
     /// Cycles integrated.
     pub cycles: usize,
-    /// Wall time per cycle [s]: the fastest of the repeated runs (the least disturbed by
+    /// Wall time per cycle \[s\]: the fastest of the repeated runs (the least disturbed by
     /// the machine's other load; the runs are identical, step for step).
     pub wall_per_cycle_s: f64,
-    /// Wall time of each repeated run [s].
+    /// Wall time of each repeated run \[s\].
     pub wall_repeats_s: Vec<f64>,
-    /// Wall time per cycle and cylinder [s].
+    /// Wall time per cycle and cylinder \[s\].
     pub wall_per_cycle_per_cylinder_s: f64,
     /// Steps per cycle.
     pub steps_per_cycle: f64,

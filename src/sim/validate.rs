@@ -40,13 +40,13 @@ fn cycles_to(r: &RunResult, pred: impl Fn(&super::CycleRecord) -> bool) -> f64 {
     r.cycles.iter().position(pred).map(|i| i as f64).unwrap_or(f64::NAN)
 }
 
-/// Final speed droop of a transient: steady start speed − last cycle's speed [rpm].
+/// Final speed droop of a transient: steady start speed − last cycle's speed \[rpm\].
 pub fn droop_rpm(r: &RunResult) -> f64 {
     let s0 = r.steady.as_ref().map(|s| s.speed_rpm).unwrap_or(f64::NAN);
     s0 - r.cycles.last().map(|c| c.speed_rpm).unwrap_or(f64::NAN)
 }
 
-/// Largest speed droop of a transient: steady start speed − lowest cycle speed [rpm].
+/// Largest speed droop of a transient: steady start speed − lowest cycle speed \[rpm\].
 pub fn max_droop_rpm(r: &RunResult) -> f64 {
     let s0 = r.steady.as_ref().map(|s| s.speed_rpm).unwrap_or(f64::NAN);
     s0 - r.cycles.iter().map(|c| c.speed_rpm).fold(f64::INFINITY, f64::min)

@@ -13,21 +13,21 @@ use diffsol::{MatrixCommon, NalgebraLU, NalgebraMat, OdeBuilder, OdeSolverMethod
 /// Inputs of one closed-cycle case [SI except where named].
 #[derive(Clone, Debug)]
 pub struct ClosedCycleCase {
-    /// Bore [m].
+    /// Bore \[m\].
     pub bore: f64,
-    /// Stroke [m].
+    /// Stroke \[m\].
     pub stroke: f64,
-    /// Rod [m].
+    /// Rod \[m\].
     pub conrod: f64,
     /// Compression ratio.
     pub compression_ratio: f64,
-    /// Pressure at IVC [Pa].
+    /// Pressure at IVC \[Pa\].
     pub p_ivc: f64,
-    /// Temperature at IVC [K].
+    /// Temperature at IVC \[K\].
     pub t_ivc: f64,
     /// IVC [° ATDC].
     pub ivc_deg: f64,
-    /// Total heat added [J] (0: motored).
+    /// Total heat added \[J\] (0: motored).
     pub q_total: f64,
     /// Start of heat addition [° ATDC].
     pub soc_deg: f64,
@@ -51,7 +51,7 @@ pub fn wiebe_rate(case: &ClosedCycleCase, theta: f64) -> f64 {
     case.q_total * a * (m + 1.0) / dth * xi.powf(m) * (-a * xi.powf(m + 1.0)).exp()
 }
 
-/// Solve the case and return (p [Pa], T [K]) at each output angle [° ATDC], increasing and
+/// Solve the case and return (p \[Pa\], T \[K\]) at each output angle [° ATDC], increasing and
 /// after IVC. Heat release is stopped at exactly SOC and its end so its kinks are steps
 /// boundaries (`solve_dense` restarts nowhere; the rate is continuous there for m > 0).
 pub fn solve_closed_cycle(case: &ClosedCycleCase, out_deg: &[f64], rtol: f64) -> Result<Vec<(f64, f64)>, String> {

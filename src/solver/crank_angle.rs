@@ -126,7 +126,7 @@ pub fn integrate_crank_angle(
 /// The right-hand side in closure form: (x, p, θ, dx/dθ).
 type RhsFn<'f> = dyn Fn(&[f64], &[f64], f64, &mut [f64]) + 'f;
 
-/// The right-hand side in crank-angle form at crank angle θ [rad]: dx/dθ = f(t, y)/ω with
+/// The right-hand side in crank-angle form at crank angle θ \[rad\]: dx/dθ = f(t, y)/ω with
 /// dt/dθ = 1/ω in the crank slot, where `x` holds the time t in that slot. `buf` is scratch
 /// of the state's length. Shared by the BDF crank-angle drive and the fixed-step scheme.
 pub fn theta_form_rhs(

@@ -231,7 +231,7 @@ pub struct SolverStats {
     pub nonlinear_failures: usize,
     /// Crank-angle events handled.
     pub events: usize,
-    /// Wall time [s].
+    /// Wall time \[s\].
     pub wall_time_s: f64,
 }
 

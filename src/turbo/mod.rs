@@ -21,9 +21,9 @@
 //! zero pressure difference); Fritsch & Carlson 1980 / Fritsch & Butland 1984 (monotone
 //! piecewise cubic Hermite interpolation, "PCHIP").
 //!
-//! Files: [`map_file`] (reading and validating the JSON maps, calibration multipliers),
-//! [`extrapolation`] (the counter of map extrapolations), [`pchip`] (monotone cubic
-//! interpolation), [`compressor`] and [`turbine`] (the maps and their evaluable models).
+//! Files: `map_file` (reading and validating the JSON maps, calibration multipliers),
+//! `extrapolation` (the counter of map extrapolations), `pchip` (monotone cubic
+//! interpolation), `compressor` and `turbine` (the maps and their evaluable models).
 
 use std::f64::consts::PI;
 
