@@ -66,11 +66,11 @@ pub enum SimError {
     Solver {
         /// Simulated time \[s\].
         t_s: f64,
-        /// Unwrapped crank angle [°].
+        /// Unwrapped crank angle \[°\].
         crank_deg: f64,
         /// Engine cycle number (0-based).
         cycle: usize,
-        /// Crank angle within the cycle [°].
+        /// Crank angle within the cycle \[°\].
         cycle_deg: f64,
         /// Name of the state component with the largest scaled change or a non-finite value.
         component: String,

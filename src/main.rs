@@ -40,7 +40,7 @@ struct SolverArgs {
     /// cvode (SUNDIALS CVODE with KLU; only in a build with `--features cvode`).
     #[arg(long, default_value = "bdf")]
     solver: String,
-    /// Crank-angle step of the fixed-step rk4 scheme [°].
+    /// Crank-angle step of the fixed-step rk4 scheme \[°\].
     #[arg(long, default_value_t = 0.2)]
     step_deg: f64,
     /// Relative tolerance.
@@ -262,7 +262,7 @@ enum Command {
         /// Engine speed [rpm].
         #[arg(long)]
         speed_rpm: f64,
-        /// Load [% of full-load torque at that speed].
+        /// Load \[% of full-load torque at that speed\].
         #[arg(long)]
         load_pct: f64,
         #[command(flatten)]

@@ -26,7 +26,7 @@ pub fn c<S: Scalar>(x: f64) -> S {
     S::from(x)
 }
 
-/// Smooth absolute value `sqrt(x² + ε²)` [same unit as x]; C∞, ≥ |x|, error ≤ ε.
+/// Smooth absolute value `sqrt(x² + ε²)` \[same unit as x\]; C∞, ≥ |x|, error ≤ ε.
 #[inline]
 pub fn smooth_abs<S: Scalar>(x: S, eps: f64) -> S {
     (x * x + eps * eps).sqrt()

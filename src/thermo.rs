@@ -15,7 +15,7 @@
 
 use crate::scalar::{Scalar, c, is_real};
 
-/// Universal gas constant R_u [J/(kmol K)].
+/// Universal gas constant R_u \[J/(kmol K)\].
 ///
 /// The exact SI value N_A·k_B = 6.02214076e26 /kmol × 1.380649e-23 J/K (CODATA 2018, exact
 /// since the 2019 SI redefinition); it is Cantera's `ct.gas_constant`, which the reference
@@ -42,14 +42,14 @@ pub const T_MAX_INVERSION: f64 = 6000.0;
 /// ```
 ///
 /// h is absolute (includes the enthalpy of formation; elements at 298.15 K have h = 0) and
-/// s° is at p_ref = 1 atm. The data are fitted on [200, 6000] K; outside that range the
+/// s° is at p_ref = 1 atm. The data are fitted on \[200, 6000\] K; outside that range the
 /// polynomials are simply evaluated (no clamping, no warning), because a solver's trial state
 /// may stray there briefly and a smooth continuation is better than a kink.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Nasa7 {
     /// Species name as in `nasa_gas.yaml`.
     pub name: &'static str,
-    /// Molar mass M [kg/kmol].
+    /// Molar mass M \[kg/kmol\].
     pub molar_mass: f64,
     /// Temperature joining the two ranges \[K\].
     pub t_mid: f64,
@@ -106,7 +106,7 @@ pub const CO: Nasa7 = Nasa7 {
     high: [3.04848583, 0.00135172818, -4.85794075e-07, 7.88536486e-11, -4.69807489e-15, -14266.1171, 6.0170979],
 };
 
-/// cp/R_u of one coefficient set: a1 + a2 T + a3 T² + a4 T³ + a5 T⁴ [-] (Horner form).
+/// cp/R_u of one coefficient set: a1 + a2 T + a3 T² + a4 T³ + a5 T⁴ \[-\] (Horner form).
 #[inline]
 fn cp_r<S: Scalar>(a: &[f64; 7], t: S) -> S {
     t * (t * (t * (t * a[4] + a[3]) + a[2]) + a[1]) + a[0]
@@ -119,7 +119,7 @@ fn h_r<S: Scalar>(a: &[f64; 7], t: S) -> S {
     t * (t * (t * (t * (t * (a[4] / 5.0) + a[3] / 4.0) + a[2] / 3.0) + a[1] / 2.0) + a[0]) + a[5]
 }
 
-/// s°/R_u of one coefficient set: a1 ln T + a2 T + a3 T²/2 + a4 T³/3 + a5 T⁴/4 + a7 [-].
+/// s°/R_u of one coefficient set: a1 ln T + a2 T + a3 T²/2 + a4 T³/3 + a5 T⁴/4 + a7 \[-\].
 #[inline]
 fn s_r<S: Scalar>(a: &[f64; 7], t: S) -> S {
     t.ln() * a[0] + t * (t * (t * (t * (a[4] / 4.0) + a[3] / 3.0) + a[2] / 2.0) + a[1]) + a[6]
@@ -137,41 +137,41 @@ impl Nasa7 {
         if t <= self.t_mid { &self.low } else { &self.high }
     }
 
-    /// Specific gas constant R = R_u/M [J/(kg K)].
+    /// Specific gas constant R = R_u/M \[J/(kg K)\].
     pub fn r_specific(&self) -> f64 {
         R_U / self.molar_mass
     }
 
     /// Molar isobaric heat capacity cp = R_u (a1 + a2 T + a3 T² + a4 T³ + a5 T⁴)
-    /// [J/(kmol K)], T in K (NASA TM-4513; physics.md §1.1).
+    /// \[J/(kmol K)\], T in K (NASA TM-4513; physics.md §1.1).
     pub fn cp_molar<S: Scalar>(&self, t: S) -> S {
         cp_r(self.coeffs(t.re()), t) * R_U
     }
 
     /// Absolute molar enthalpy h = R_u (a1 T + a2 T²/2 + a3 T³/3 + a4 T⁴/4 + a5 T⁵/5 + a6)
-    /// [J/kmol], including the enthalpy of formation at 298.15 K (NASA TM-4513; physics.md §1.1).
+    /// \[J/kmol\], including the enthalpy of formation at 298.15 K (NASA TM-4513; physics.md §1.1).
     pub fn h_molar<S: Scalar>(&self, t: S) -> S {
         h_r(self.coeffs(t.re()), t) * R_U
     }
 
     /// Standard-state molar entropy at p° = 1 atm,
-    /// s° = R_u (a1 ln T + a2 T + a3 T²/2 + a4 T³/3 + a5 T⁴/4 + a7) [J/(kmol K)]
+    /// s° = R_u (a1 ln T + a2 T + a3 T²/2 + a4 T³/3 + a5 T⁴/4 + a7) \[J/(kmol K)\]
     /// (NASA TM-4513; physics.md §1.1). NaN for T ≤ 0.
     pub fn s_molar<S: Scalar>(&self, t: S) -> S {
         s_r(self.coeffs(t.re()), t) * R_U
     }
 
-    /// Specific isobaric heat capacity cp/M [J/(kg K)].
+    /// Specific isobaric heat capacity cp/M \[J/(kg K)\].
     pub fn cp_mass<S: Scalar>(&self, t: S) -> S {
         self.cp_molar(t) / self.molar_mass
     }
 
-    /// Absolute specific enthalpy h/M [J/kg] (datum: elements at 298.15 K, as NASA TM-4513).
+    /// Absolute specific enthalpy h/M \[J/kg\] (datum: elements at 298.15 K, as NASA TM-4513).
     pub fn h_mass<S: Scalar>(&self, t: S) -> S {
         self.h_molar(t) / self.molar_mass
     }
 
-    /// Absolute specific internal energy u = h − R T with R = R_u/M [J/kg] (ideal gas,
+    /// Absolute specific internal energy u = h − R T with R = R_u/M \[J/kg\] (ideal gas,
     /// physics.md §1.1).
     pub fn u_mass<S: Scalar>(&self, t: S) -> S {
         self.h_mass(t) - t * self.r_specific()
@@ -205,34 +205,34 @@ pub const N_SPECIES: usize = 4;
 pub struct GasModel {
     /// Species O2, N2, CO2, H2O.
     species: [Nasa7; N_SPECIES],
-    /// R_i = R_u/M_i [J/(kg K)].
+    /// R_i = R_u/M_i \[J/(kg K)\].
     r_species: [f64; N_SPECIES],
-    /// Absolute h_i(T_REF) [J/kg], subtracted to form sensible enthalpies.
+    /// Absolute h_i(T_REF) \[J/kg\], subtracted to form sensible enthalpies.
     h_ref: [f64; N_SPECIES],
-    /// Y_i,air [-].
+    /// Y_i,air \[-\].
     y_air: [f64; N_SPECIES],
-    /// dY_i/dx = e_i − Y_i,air [-].
+    /// dY_i/dx = e_i − Y_i,air \[-\].
     dy_dx: [f64; N_SPECIES],
-    /// Mole fraction of O2 in the (O2 + N2) air [-].
+    /// Mole fraction of O2 in the (O2 + N2) air \[-\].
     air_o2_mole_fraction: f64,
     /// Carbon atoms n in CnHm.
     fuel_c: f64,
     /// Hydrogen atoms m in CnHm.
     fuel_h: f64,
-    /// M_f [kg/kmol].
+    /// M_f \[kg/kmol\].
     fuel_molar_mass: f64,
-    /// Stoichiometric burned fraction x_st [-].
+    /// Stoichiometric burned fraction x_st \[-\].
     x_st: f64,
     /// Mixture polynomials of the low (T ≤ [`T_MID`]) and high temperature range.
     mix: [MixRange; 2],
-    /// u_s(T_j, x) = air + x · slope at T_j = 150 K + j [`GUESS_DT`] [J/kg], for the
+    /// u_s(T_j, x) = air + x · slope at T_j = 150 K + j [`GUESS_DT`] \[J/kg\], for the
     /// inversion's starting point ([`GasModel::t_guess`]).
     guess_u_air: [f64; GUESS_INTERVALS + 1],
     guess_u_slope: [f64; GUESS_INTERVALS + 1],
-    /// 1/c_v(T_j, x) ≈ dT/du at the same nodes needs c_v = air + x · slope [J/(kg K)].
+    /// 1/c_v(T_j, x) ≈ dT/du at the same nodes needs c_v = air + x · slope \[J/(kg K)\].
     guess_cv_air: [f64; GUESS_INTERVALS + 1],
     guess_cv_slope: [f64; GUESS_INTERVALS + 1],
-    /// R(x) = r_air + x · r_slope [J/(kg K)] (the species sum done once).
+    /// R(x) = r_air + x · r_slope \[J/(kg K)\] (the species sum done once).
     r_air: f64,
     r_slope: f64,
 }
@@ -243,7 +243,7 @@ const T_MID: f64 = 1000.0;
 const _: () = assert!(O2.t_mid == T_MID && N2.t_mid == T_MID && CO2.t_mid == T_MID && H2O.t_mid == T_MID);
 
 /// Mixture cp and sensible h at one composition in one temperature range, as polynomials
-/// in T [J/(kg K)], [J/kg]:
+/// in T \[J/(kg K)\], [J/kg]:
 ///
 /// ```text
 /// cp(T)  = c0 + c1 T + c2 T² + c3 T³ + c4 T⁴
@@ -254,7 +254,7 @@ const _: () = assert!(O2.t_mid == T_MID && N2.t_mid == T_MID && CO2.t_mid == T_M
 /// §1.5): the species sums of the NASA-7 terms, done once per composition instead of once
 /// per species and temperature (the mixture rule is linear in Y_i, so this is the same
 /// polynomial, only summed in another order). `cp` holds c0..c4, `h` holds
-/// [h0, c0, c1/2, c2/3, c3/4, c4/5].
+/// \[h0, c0, c1/2, c2/3, c3/4, c4/5\].
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct MixPoly<S> {
     cp: [S; 5],
@@ -262,21 +262,21 @@ struct MixPoly<S> {
 }
 
 impl<S: Scalar> MixPoly<S> {
-    /// cp(T) [J/(kg K)] (Horner form).
+    /// cp(T) \[J/(kg K)\] (Horner form).
     #[inline]
     fn cp(&self, t: S) -> S {
         let c = &self.cp;
         t * (t * (t * (t * c[4] + c[3]) + c[2]) + c[1]) + c[0]
     }
 
-    /// h_s(T) [J/kg] (Horner form; no 1/T, so T → 0 stays finite).
+    /// h_s(T) \[J/kg\] (Horner form; no 1/T, so T → 0 stays finite).
     #[inline]
     fn h(&self, t: S) -> S {
         let c = &self.h;
         t * (t * (t * (t * (t * c[5] + c[4]) + c[3]) + c[2]) + c[1]) + c[0]
     }
 
-    /// dcp/dT = c1 + 2 c2 T + 3 c3 T² + 4 c4 T³ [J/(kg K²)] (Horner form).
+    /// dcp/dT = c1 + 2 c2 T + 3 c3 T² + 4 c4 T³ \[J/(kg K²)\] (Horner form).
     #[inline]
     fn dcp_dt(&self, t: S) -> S {
         let c = &self.cp;
@@ -319,7 +319,7 @@ impl MixRange {
         p
     }
 
-    /// Coefficients at burned fraction x [-].
+    /// Coefficients at burned fraction x \[-\].
     #[inline]
     fn at<S: Scalar>(&self, x: S) -> MixPoly<S> {
         MixPoly {
@@ -420,7 +420,7 @@ impl GasModel {
         &self.species
     }
 
-    /// O2 mole fraction of the air X_O2 [-], as given to [`GasModel::new`].
+    /// O2 mole fraction of the air X_O2 \[-\], as given to [`GasModel::new`].
     pub fn air_o2_mole_fraction(&self) -> f64 {
         self.air_o2_mole_fraction
     }
@@ -430,83 +430,83 @@ impl GasModel {
         (self.fuel_c, self.fuel_h)
     }
 
-    /// Fuel molar mass M_f = n M_C + m M_H [kg/kmol] (170.34 for C12H26).
+    /// Fuel molar mass M_f = n M_C + m M_H \[kg/kmol\] (170.34 for C12H26).
     pub fn fuel_molar_mass(&self) -> f64 {
         self.fuel_molar_mass
     }
 
-    /// Mass fractions of fresh air, Y_i,air [-], order O2, N2, CO2, H2O (physics.md §1.3).
+    /// Mass fractions of fresh air, Y_i,air \[-\], order O2, N2, CO2, H2O (physics.md §1.3).
     pub fn air_mass_fractions(&self) -> [f64; N_SPECIES] {
         self.y_air
     }
 
-    /// Constant slopes dY_i/dx = e_i − Y_i,air [-], order O2, N2, CO2, H2O (physics.md §1.3,
+    /// Constant slopes dY_i/dx = e_i − Y_i,air \[-\], order O2, N2, CO2, H2O (physics.md §1.3,
     /// §2.1: (∂u/∂x)_T = Σ u_i dY_i/dx).
     pub fn mass_fraction_slopes(&self) -> [f64; N_SPECIES] {
         self.dy_dx
     }
 
-    /// Mass fractions Y_i(x) = Y_i,air + (dY_i/dx) x [-], order O2, N2, CO2, H2O, for
-    /// burned-fuel fraction x [-] (physics.md §1.3). Linear continuation outside [0, x_st].
+    /// Mass fractions Y_i(x) = Y_i,air + (dY_i/dx) x \[-\], order O2, N2, CO2, H2O, for
+    /// burned-fuel fraction x \[-\] (physics.md §1.3). Linear continuation outside \[0, x_st\].
     pub fn mass_fractions<S: Scalar>(&self, x: S) -> [S; N_SPECIES] {
         std::array::from_fn(|i| x * self.dy_dx[i] + self.y_air[i])
     }
 
     /// Stoichiometric burned-fuel fraction x_st = Y_O2,air / (Y_O2,air + (n + m/4) M_O2/M_f)
-    /// [-], where Y_O2(x_st) = 0 (physics.md §1.3; 0.0628 for C12H26 in air).
+    /// \[-\], where Y_O2(x_st) = 0 (physics.md §1.3; 0.0628 for C12H26 in air).
     pub fn x_stoich(&self) -> f64 {
         self.x_st
     }
 
-    /// Stoichiometric fuel/air mass ratio F_st = x_st/(1 − x_st) [-] (physics.md §1.1: 0.0670).
+    /// Stoichiometric fuel/air mass ratio F_st = x_st/(1 − x_st) \[-\] (physics.md §1.1: 0.0670).
     pub fn f_stoich(&self) -> f64 {
         self.x_st / (1.0 - self.x_st)
     }
 
     /// Stoichiometric air/fuel mass ratio AFR_st = (1 − x_st)/x_st
-    /// = (n + m/4) M_O2 / (M_f Y_O2,air) [-] (physics.md §1.1: 14.92 for C12H26).
+    /// = (n + m/4) M_O2 / (M_f Y_O2,air) \[-\] (physics.md §1.1: 14.92 for C12H26).
     pub fn afr_stoich(&self) -> f64 {
         (1.0 - self.x_st) / self.x_st
     }
 
     /// Burned fraction of complete lean products at air excess ratio λ ≥ 1 [-]:
-    /// x = F/(1 + F), F = F_st/λ (products of fuel mass F per kg of air); λ [-]. The
+    /// x = F/(1 + F), F = F_st/λ (products of fuel mass F per kg of air); λ \[-\]. The
     /// inverse of [`GasModel::lambda_from_x`] (physics.md §1.3).
     pub fn x_from_lambda(&self, lambda: f64) -> f64 {
         let f = self.f_stoich() / lambda;
         f / (1.0 + f)
     }
 
-    /// Burned air excess ratio λ_b = F_st/F_b with F_b = x/(1 − x) [-] (physics.md §1.3:
+    /// Burned air excess ratio λ_b = F_st/F_b with F_b = x/(1 − x) \[-\] (physics.md §1.3:
     /// a mix of air and lean products equals the products at λ_b). Infinite for x = 0.
     pub fn lambda_from_x<S: Scalar>(&self, x: S) -> S {
         (-x + 1.0) / x * self.f_stoich()
     }
 
-    /// Mixture molar mass M = 1 / Σ (Y_i/M_i) [kg/kmol] (physics.md §1.2).
+    /// Mixture molar mass M = 1 / Σ (Y_i/M_i) \[kg/kmol\] (physics.md §1.2).
     pub fn molar_mass<S: Scalar>(&self, x: S) -> S {
         self.r_gas(x).recip() * R_U
     }
 
-    /// Specific gas constant R(x) = R_u Σ Y_i/M_i [J/(kg K)] (physics.md §1.2); linear in x,
+    /// Specific gas constant R(x) = R_u Σ Y_i/M_i \[J/(kg K)\] (physics.md §1.2); linear in x,
     /// so evaluated as Σ Y_i,air R_i + x Σ (dY_i/dx) R_i with both sums formed once.
     pub fn r_gas<S: Scalar>(&self, x: S) -> S {
         x * self.r_slope + self.r_air
     }
 
-    /// O2 mole fraction X_O2 = (Y_O2/M_O2) M(x) [-] (physics.md §1.2); 0 at x_st.
+    /// O2 mole fraction X_O2 = (Y_O2/M_O2) M(x) \[-\] (physics.md §1.2); 0 at x_st.
     pub fn o2_mole_fraction<S: Scalar>(&self, x: S) -> S {
         let y_o2 = self.mass_fractions(x)[0];
         y_o2 * self.r_species[0] / self.r_gas(x)
     }
 
-    /// Species specific heats cp_i(T) [J/(kg K)], T \[K\], order O2, N2, CO2, H2O (NASA
+    /// Species specific heats cp_i(T) \[J/(kg K)\], T \[K\], order O2, N2, CO2, H2O (NASA
     /// TM-4513; physics.md §1.1).
     pub fn cp_species<S: Scalar>(&self, t: S) -> [S; N_SPECIES] {
         std::array::from_fn(|i| self.species[i].cp_mass(t))
     }
 
-    /// Species sensible enthalpies h_s,i(T) = h_i(T) − h_i(298.15 K) [J/kg], order O2, N2,
+    /// Species sensible enthalpies h_s,i(T) = h_i(T) − h_i(298.15 K) \[J/kg\], order O2, N2,
     /// CO2, H2O (physics.md §1.5 Option A). Use these for the enthalpy carried by a stream of
     /// a given species set; for a stream of mixture x use [`GasModel::h_sensible`].
     pub fn h_sensible_species<S: Scalar>(&self, t: S) -> [S; N_SPECIES] {
@@ -521,7 +521,7 @@ impl GasModel {
     }
 
     /// Sensible enthalpy and cp of the mixture in one polynomial evaluation:
-    /// (Σ Y_i h_s,i(T) [J/kg], Σ Y_i cp_i(T) [J/(kg K)]) (physics.md §1.2, §1.5), by the
+    /// (Σ Y_i h_s,i(T) \[J/kg\], Σ Y_i cp_i(T) \[J/(kg K)\]) (physics.md §1.2, §1.5), by the
     /// mixture polynomials ([`MixPoly`]).
     #[inline]
     fn hs_cp<S: Scalar>(&self, t: S, x: S) -> (S, S) {
@@ -529,7 +529,7 @@ impl GasModel {
         (p.h(t), p.cp(t))
     }
 
-    /// Mixture isobaric specific heat cp(T, x) = Σ Y_i(x) cp_i(T) [J/(kg K)] (physics.md §1.2),
+    /// Mixture isobaric specific heat cp(T, x) = Σ Y_i(x) cp_i(T) \[J/(kg K)\] (physics.md §1.2),
     /// by the mixture polynomial (`MixPoly`).
     pub fn cp<S: Scalar>(&self, t: S, x: S) -> S {
         let m = self.mix_range(t.re());
@@ -537,39 +537,39 @@ impl GasModel {
         t * (t * (t * (t * c(4) + c(3)) + c(2)) + c(1)) + c(0)
     }
 
-    /// Mixture isochoric specific heat cv = cp − R(x) [J/(kg K)] (ideal gas, physics.md §1.2).
+    /// Mixture isochoric specific heat cv = cp − R(x) \[J/(kg K)\] (ideal gas, physics.md §1.2).
     pub fn cv<S: Scalar>(&self, t: S, x: S) -> S {
         self.cp(t, x) - self.r_gas(x)
     }
 
-    /// Ratio of specific heats γ = cp/cv [-] (physics.md §1.2).
+    /// Ratio of specific heats γ = cp/cv \[-\] (physics.md §1.2).
     pub fn gamma<S: Scalar>(&self, t: S, x: S) -> S {
         let cp = self.cp(t, x);
         cp / (cp - self.r_gas(x))
     }
 
-    /// Mixture sensible enthalpy h_s(T, x) = Σ Y_i(x) [h_i(T) − h_i(298.15 K)] [J/kg]
+    /// Mixture sensible enthalpy h_s(T, x) = Σ Y_i(x) \[h_i(T) − h_i(298.15 K)\] \[J/kg\]
     /// (physics.md §1.5 Option A: datum h_s = 0 at 298.15 K for every composition, so no
     /// heat of formation is included).
     pub fn h_sensible<S: Scalar>(&self, t: S, x: S) -> S {
         self.hs_cp(t, x).0
     }
 
-    /// Mixture sensible internal energy u_s(T, x) = h_s(T, x) − R(x) T [J/kg]
+    /// Mixture sensible internal energy u_s(T, x) = h_s(T, x) − R(x) T \[J/kg\]
     /// (physics.md §1.5 Option A). Same datum as [`GasModel::h_sensible`], so
     /// u_s(298.15 K) = −R T_REF ≠ 0 and h_s = u_s + p/ρ holds exactly.
     pub fn u_sensible<S: Scalar>(&self, t: S, x: S) -> S {
         self.h_sensible(t, x) - self.r_gas(x) * t
     }
 
-    /// (∂h_s/∂x)_T = Σ (dY_i/dx) h_s,i(T) [J/kg], T \[K\] (physics.md §1.3, §1.5; exact: h_s
+    /// (∂h_s/∂x)_T = Σ (dY_i/dx) h_s,i(T) \[J/kg\], T \[K\] (physics.md §1.3, §1.5; exact: h_s
     /// is linear in x).
     pub fn dh_dx<S: Scalar>(&self, t: S) -> S {
         let hs = self.h_sensible_species(t);
         (0..N_SPECIES).fold(S::zero(), |acc, i| acc + hs[i] * self.dy_dx[i])
     }
 
-    /// (∂u_s/∂x)_T = Σ (dY_i/dx) [h_s,i(T) − R_i T] [J/kg] (physics.md §2.1; exact because
+    /// (∂u_s/∂x)_T = Σ (dY_i/dx) \[h_s,i(T) − R_i T\] \[J/kg\] (physics.md §2.1; exact because
     /// u_s is linear in x). `x` is accepted for symmetry with the other properties and
     /// does not change the value.
     pub fn du_dx<S: Scalar>(&self, t: S, x: S) -> S {
@@ -578,16 +578,16 @@ impl GasModel {
         (0..N_SPECIES).fold(S::zero(), |acc, i| acc + (hs[i] - t * self.r_species[i]) * self.dy_dx[i])
     }
 
-    /// Temperature T \[K\] with u_s(T, x) = u, for sensible internal energy `u` [J/kg] and
-    /// burned fraction `x` [-]; `t_guess` \[K\] is a starting point (e.g. the previous step's T).
+    /// Temperature T \[K\] with u_s(T, x) = u, for sensible internal energy `u` \[J/kg\] and
+    /// burned fraction `x` \[-\]; `t_guess` \[K\] is a starting point (e.g. the previous step's T).
     ///
     /// Method (physics.md §1.2): Newton's method in f64 on u_s(T, x.re()) − u.re() = 0 with
     /// du_s/dT = cv, from `t_guess`, to |T − T*| < 1e-10 K: the last step is below 1e-10 K or
     /// the quadratic-convergence estimate of the error after it is below 1e-11 K (two
     /// iterations from [`GasModel::t_guess`]).
-    /// Each iterate also tightens a bracket [lo, hi]; a Newton step that leaves the bracket,
+    /// Each iterate also tightens a bracket \[lo, hi\]; a Newton step that leaves the bracket,
     /// is non-finite or meets cv ≤ 0 is replaced by bisection, so the iteration cannot diverge.
-    /// Iterates are clamped to [`T_MIN_INVERSION`, `T_MAX_INVERSION`] = [150, 6000] K.
+    /// Iterates are clamped to [`T_MIN_INVERSION`, `T_MAX_INVERSION`] = \[150, 6000\] K.
     ///
     /// The f64 result T0 is then refined by one Newton step in the scalar type,
     /// `T = T0 + (u − u_s(T0, x))/cv(T0, x)` (its real part is not moved across T_mid = 1000 K,
@@ -601,14 +601,14 @@ impl GasModel {
     /// * `t_guess` not finite: starts from 1000 K instead (the guess only affects speed).
     /// * u below u_s(150 K) or above u_s(6000 K): T0 stays at the bound, and the final step
     ///   continues T linearly with cv frozen at the bound (C¹ and monotone in u, so a
-    ///   Jacobian never sees a zero derivative); such a T lies outside [150, 6000] K and
+    ///   Jacobian never sees a zero derivative); such a T lies outside \[150, 6000\] K and
     ///   signals a state the caller should reject.
     pub fn temperature_from_u<S: Scalar>(&self, u: S, x: S, t_guess: f64) -> S {
         self.refined_state(u, x, t_guess).0
     }
 
     /// [`GasModel::temperature_from_u`]'s temperature together with h_s and cp at it:
-    /// (T \[K\], h_s [J/kg], cp [J/(kg K)]). h_s and cp come from the f64 root T0 by a
+    /// (T \[K\], h_s \[J/kg\], cp \[J/(kg K)\]). h_s and cp come from the f64 root T0 by a
     /// first-order step, h_s(T) = h_s(T0) + cp(T0) δ and cp(T) = cp(T0) + cp'(T0) δ with
     /// δ = T − T0: δ's real part is the round-off step (~1e-11 K), so the neglected terms
     /// are ~1e-22 relative, and its dual part carries dT exactly, so the derivatives are
@@ -642,18 +642,18 @@ impl GasModel {
         (step + t0, h + cp * step, cp + dcp * step)
     }
 
-    /// Temperature, sensible enthalpy and cp of a gas of sensible internal energy `u` [J/kg]
-    /// and burned fraction `x` [-]: (T \[K\], h_s(T, x) [J/kg], cp(T, x) [J/(kg K)]), T from
+    /// Temperature, sensible enthalpy and cp of a gas of sensible internal energy `u` \[J/kg\]
+    /// and burned fraction `x` [-]: (T \[K\], h_s(T, x) \[J/kg\], cp(T, x) \[J/(kg K)\]), T from
     /// [`GasModel::temperature_from_u`] (same method and edge cases) started at
     /// [`GasModel::t_guess`], h_s and cp at that T as [`GasModel::h_sensible`] and
     /// [`GasModel::cp`] (physics.md §1.2, §1.5), taken by a first-order step from the f64
     /// root (which agrees with evaluating them at T to round-off, see `refined_state`;
-    /// outside [150, 6000] K it continues them linearly). A pure function of (u, x).
+    /// outside \[150, 6000\] K it continues them linearly). A pure function of (u, x).
     pub fn state_from_u<S: Scalar>(&self, u: S, x: S) -> (S, S, S) {
         self.refined_state(u, x, self.t_guess(u.re(), x.re()))
     }
 
-    /// Starting temperature for the inversion of u_s(T, x) = u \[K\], for `u` [J/kg] and `x` [-]:
+    /// Starting temperature for the inversion of u_s(T, x) = u \[K\], for `u` \[J/kg\] and `x` [-]:
     /// in a table of u_s(T_j, x) and c_v(T_j, x) at 129 nodes from 150 K to 6000 K (45.7 K
     /// apart; the interval by bisection), the cubic Hermite interpolant of T(u) through the
     /// interval's ends with slopes dT/du = 1/c_v. Its error is at most 4.2e-5 K (measured by
@@ -693,14 +693,14 @@ impl GasModel {
 
     /// Safeguarded Newton iteration of [`GasModel::temperature_from_u`], in f64 \[K\]; and,
     /// where it ends on a Newton step that stays in one range of the fits, h_s and cp at the
-    /// root [J/kg], [J/(kg K)] by a first-order step from the last iterate, where both were
+    /// root \[J/kg\], \[J/(kg K)\] by a first-order step from the last iterate, where both were
     /// evaluated: h_s + cp δ and cp + cp' δ, δ ≤ 2.2e-4 K the step, so the neglected terms
     /// are below ½ |cp'| δ² ≈ 1e-8 J/kg (1e-14 relative).
     fn solve_t_f64(&self, u: f64, x: f64, t_guess: f64) -> (f64, Option<(f64, f64)>) {
         /// Convergence threshold on the temperature step \[K\].
         const TOL: f64 = 1e-10;
         /// Newton converges in < 10 iterations from any guess in range; the rest is margin
-        /// for bisection steps in pathological cases (cv ≤ 0 for x far outside [0, 1]).
+        /// for bisection steps in pathological cases (cv ≤ 0 for x far outside \[0, 1\]).
         const MAX_ITER: usize = 40;
         /// Start used when the caller's guess is not finite \[K\].
         const DEFAULT_GUESS: f64 = 1000.0;

@@ -17,7 +17,7 @@ use dieselsim::measured::MeasuredData;
 use dieselsim::mechanisms::find;
 use rand::{Rng, SeedableRng};
 
-/// A magnitude drawn uniformly from [lo, hi] with a fixed seed: the diagnosis never sees it.
+/// A magnitude drawn uniformly from \[lo, hi\] with a fixed seed: the diagnosis never sees it.
 fn draw(seed: u64, lo: f64, hi: f64) -> f64 {
     rand_chacha::ChaCha8Rng::seed_from_u64(seed).random_range(lo..=hi)
 }

@@ -141,42 +141,42 @@ mechanism_block!(
     InjectorImbalanceCfg {
         /// Cylinder number (1-based, a whole number).
         cylinder,
-        /// Relative change of that cylinder's fuel [-].
+        /// Relative change of that cylinder's fuel \[-\].
         fuel_delta
     }
 );
 mechanism_block!(
     /// `wall_thermal_inertia`.
     WallThermalInertiaCfg {
-        /// Multiplier on ρc of every wall node [-].
+        /// Multiplier on ρc of every wall node \[-\].
         capacity_scale
     }
 );
 mechanism_block!(
     /// `injection_timing_offset`.
     InjectionTimingOffsetCfg {
-        /// SOI retard [°CA] (negative: advance).
+        /// SOI retard \[°CA\] (negative: advance).
         retard_deg
     }
 );
 mechanism_block!(
     /// `turbo_inertia`.
     TurboInertiaCfg {
-        /// Multiplier on the rotor inertia [-].
+        /// Multiplier on the rotor inertia \[-\].
         inertia_scale
     }
 );
 mechanism_block!(
     /// `governor_dynamics`.
     GovernorDynamicsCfg {
-        /// Multiplier on the governor natural frequency [-].
+        /// Multiplier on the governor natural frequency \[-\].
         frequency_scale
     }
 );
 mechanism_block!(
     /// `heat_transfer_scale`.
     HeatTransferScaleCfg {
-        /// Multiplier on the heat-transfer coefficient [-].
+        /// Multiplier on the heat-transfer coefficient \[-\].
         scale
     }
 );
@@ -190,14 +190,14 @@ mechanism_block!(
 mechanism_block!(
     /// `effective_compression_ratio`.
     EffectiveCompressionRatioCfg {
-        /// Change of the compression ratio [-].
+        /// Change of the compression ratio \[-\].
         delta
     }
 );
 mechanism_block!(
     /// `pressure_tdc_offset`.
     PressureTdcOffsetCfg {
-        /// Phase error: recorded p(θ) = true p(θ + offset) [°CA].
+        /// Phase error: recorded p(θ) = true p(θ + offset) \[°CA\].
         offset_deg
     }
 );
@@ -222,7 +222,7 @@ mechanism_block!(
 pub struct TransientFrictionCfg {
     /// c (paper: 0.4).
     pub c: f64,
-    /// Normalising acceleration α_max [rad/s²].
+    /// Normalising acceleration α_max \[rad/s²\].
     pub alpha_max_rad_s2: f64,
     /// Time constant of the acceleration filter \[s\].
     pub filter_time_s: f64,
@@ -245,7 +245,7 @@ pub struct OilViscosityFrictionCfg {
 pub struct TransientCompressorCfg {
     /// c (paper: 1.0).
     pub c: f64,
-    /// Normalising turbocharger acceleration [rad/s²].
+    /// Normalising turbocharger acceleration \[rad/s²\].
     pub accel_max_rad_s2: f64,
     /// Time constant of the acceleration filter \[s\].
     pub filter_time_s: f64,
@@ -311,9 +311,9 @@ pub struct ValvesCfg {
 #[derive(Deserialize, Serialize, Clone, Debug)]
 #[serde(deny_unknown_fields)]
 pub struct IntakeValveCfg {
-    /// Opening before TDC (gas-exchange TDC) [°CA].
+    /// Opening before TDC (gas-exchange TDC) \[°CA\].
     pub ivo_deg_btdc: f64,
-    /// Closing after BDC [°CA].
+    /// Closing after BDC \[°CA\].
     pub ivc_deg_abdc: f64,
     /// Valve head diameter \[mm\].
     pub diameter_mm: f64,
@@ -329,9 +329,9 @@ pub struct IntakeValveCfg {
 #[derive(Deserialize, Serialize, Clone, Debug)]
 #[serde(deny_unknown_fields)]
 pub struct ExhaustValveCfg {
-    /// Opening before BDC [°CA].
+    /// Opening before BDC \[°CA\].
     pub evo_deg_bbdc: f64,
-    /// Closing after TDC (gas-exchange TDC) [°CA].
+    /// Closing after TDC (gas-exchange TDC) \[°CA\].
     pub evc_deg_atdc: f64,
     /// Valve head diameter \[mm\].
     pub diameter_mm: f64,
@@ -347,7 +347,7 @@ pub struct ExhaustValveCfg {
 #[derive(Deserialize, Serialize, Clone, Debug)]
 #[serde(deny_unknown_fields)]
 pub struct FuelCfg {
-    /// Lower heating value [MJ/kg].
+    /// Lower heating value \[MJ/kg\].
     pub lhv_mj_kg: f64,
     /// Carbon atoms of the surrogate CnHm.
     pub carbon_atoms: f64,
@@ -359,17 +359,17 @@ pub struct FuelCfg {
 #[derive(Deserialize, Serialize, Clone, Debug)]
 #[serde(deny_unknown_fields)]
 pub struct InjectionCfg {
-    /// Dynamic start of injection before firing TDC at the reference speed [°CA].
+    /// Dynamic start of injection before firing TDC at the reference speed \[°CA\].
     pub soi_deg_btdc: f64,
     /// Speed advance of the start of injection [°CA per 1000 rpm above the reference speed].
     pub advance_deg_per_1000rpm: f64,
     /// Reference speed of `soi_deg_btdc` \[rpm\].
     pub reference_speed_rpm: f64,
-    /// Injection duration at the reference fuel quantity [°CA].
+    /// Injection duration at the reference fuel quantity \[°CA\].
     pub duration_deg_at_reference: f64,
-    /// Reference fuel quantity for the duration [mg per stroke].
+    /// Reference fuel quantity for the duration \[mg per stroke\].
     pub reference_fuel_mg: f64,
-    /// Shortest injection [°CA].
+    /// Shortest injection \[°CA\].
     pub min_duration_deg: f64,
     /// Multiplier on the delivered fuel of each cylinder (injector imbalance); empty = all 1.
     #[serde(default)]
@@ -380,7 +380,7 @@ pub struct InjectionCfg {
 #[derive(Deserialize, Serialize, Clone, Debug)]
 #[serde(deny_unknown_fields)]
 pub struct PumpCfg {
-    /// Rack positions of the table, increasing [% of full travel].
+    /// Rack positions of the table, increasing \[% of full travel\].
     pub rack_pct: Vec<f64>,
     /// Engine speeds of the table, increasing \[rpm\].
     pub speed_rpm: Vec<f64>,
@@ -406,13 +406,13 @@ pub struct CombustionCfg {
 #[derive(Deserialize, Serialize, Clone, Debug)]
 #[serde(deny_unknown_fields)]
 pub struct WhitehouseWayCfg {
-    /// Preparation constant K [kg^(1−x−y)·s⁻¹·bar^(−m)] per kg-based masses (calibrated).
+    /// Preparation constant K \[kg^(1−x−y)·s⁻¹·bar^(−m)\] per kg-based masses (calibrated).
     pub k_prep: f64,
     /// Exponent x of unprepared fuel.
     pub x_exp: f64,
     /// Exponent m of the oxygen partial pressure \[bar\].
     pub o2_exp: f64,
-    /// Reaction constant K' [K^0.5·rpm·s⁻¹·bar⁻¹] (calibrated).
+    /// Reaction constant K' \[K^0.5·rpm·s⁻¹·bar⁻¹\] (calibrated).
     pub k_react: f64,
     /// Activation temperature \[K\].
     pub act_temp_k: f64,
@@ -427,11 +427,11 @@ pub struct WhitehouseWayCfg {
 #[derive(Deserialize, Serialize, Clone, Debug)]
 #[serde(deny_unknown_fields)]
 pub struct SprayCouplingCfg {
-    /// Exponent n of `(SMD_ref/SMD)^n` [-] (2.5 per the source papers).
+    /// Exponent n of `(SMD_ref/SMD)^n` \[-\] (2.5 per the source papers).
     pub smd_exponent: f64,
     /// Fuel per stroke of the reference injection \[mg\].
     pub reference_fuel_mg: f64,
-    /// Gas density in the injection chamber at the reference SOI [kg/m³].
+    /// Gas density in the injection chamber at the reference SOI \[kg/m³\].
     pub reference_density_kg_m3: f64,
     /// Engine speed of the reference injection \[rpm\].
     pub reference_speed_rpm: f64,
@@ -441,7 +441,7 @@ pub struct SprayCouplingCfg {
 #[derive(Deserialize, Serialize, Clone, Debug)]
 #[serde(deny_unknown_fields)]
 pub struct WatsonCfg {
-    /// Combustion duration [°CA].
+    /// Combustion duration \[°CA\].
     pub duration_deg: f64,
     /// Premixed fraction constants a, b, c (β = 1 − a φ^b / τ_id^c).
     pub a: f64,
@@ -473,7 +473,7 @@ pub struct HeatTransferCfg {
     pub annand_a: f64,
     /// Annand b (Reynolds exponent).
     pub annand_b: f64,
-    /// Annand radiation constant during combustion [W/m²/K⁴].
+    /// Annand radiation constant during combustion \[W/m²/K⁴\].
     pub annand_c_radiation: f64,
     /// Multiplier on the coefficient (calibration, and the `heat_transfer_scale` mechanism).
     pub multiplier: f64,
@@ -508,11 +508,11 @@ pub struct WallsCfg {
 pub struct WallCfg {
     /// Thickness \[mm\].
     pub thickness_mm: f64,
-    /// Thermal conductivity [W/m/K].
+    /// Thermal conductivity \[W/m/K\].
     pub conductivity_w_mk: f64,
-    /// Volumetric heat capacity ρc [J/m³/K].
+    /// Volumetric heat capacity ρc \[J/m³/K\].
     pub rho_c_j_m3k: f64,
-    /// Coolant-side film coefficient [W/m²/K].
+    /// Coolant-side film coefficient \[W/m²/K\].
     pub coolant_htc_w_m2k: f64,
     /// `coolant` or `oil`: which scenario temperature is the sink.
     pub sink: String,
@@ -534,7 +534,7 @@ pub struct ExhaustCfg {
     pub branch_volume_l: f64,
     /// Cylinders (1-based) feeding each branch.
     pub branches: Vec<Vec<usize>>,
-    /// Wall heat-loss conductance of each branch, hA [W/K].
+    /// Wall heat-loss conductance of each branch, hA \[W/K\].
     pub wall_conductance_w_k: f64,
     /// Temperature of the manifold wall surroundings \[K\].
     pub wall_temperature_k: f64,
@@ -548,7 +548,7 @@ pub struct TurboCfg {
     pub compressor_map: String,
     /// Turbine map file, relative to the model file.
     pub turbine_map: String,
-    /// Rotor inertia [kg m²].
+    /// Rotor inertia \[kg m²\].
     pub inertia_kg_m2: f64,
     /// Mechanical efficiency of the shaft.
     pub mechanical_efficiency: f64,
@@ -576,7 +576,7 @@ pub struct AftercoolerCfg {
     pub effectiveness_low_flow: f64,
     /// Effectiveness at the reference flow.
     pub effectiveness_ref_flow: f64,
-    /// Reference charge-air flow [kg/s].
+    /// Reference charge-air flow \[kg/s\].
     pub reference_flow_kg_s: f64,
     /// Pressure drop at the reference flow \[bar\].
     pub pressure_drop_bar_at_ref: f64,
@@ -594,7 +594,7 @@ pub struct FrictionCfg {
     pub fmep_ref_bar: f64,
     /// Reference speed of `fmep_ref_bar` \[rpm\].
     pub reference_speed_rpm: f64,
-    /// Speed dependence of the mean fmep: fmep = fmep_ref + k (N − N_ref) [bar per 1000 rpm].
+    /// Speed dependence of the mean fmep: fmep = fmep_ref + k (N − N_ref) \[bar per 1000 rpm\].
     pub fmep_slope_bar_per_1000rpm: f64,
 }
 
@@ -602,7 +602,7 @@ pub struct FrictionCfg {
 #[derive(Deserialize, Serialize, Clone, Debug)]
 #[serde(deny_unknown_fields)]
 pub struct CrankCfg {
-    /// Total moment of inertia: engine, flywheel and brake [kg m²].
+    /// Total moment of inertia: engine, flywheel and brake \[kg m²\].
     pub total_inertia_kg_m2: f64,
 }
 
@@ -610,15 +610,15 @@ pub struct CrankCfg {
 #[derive(Deserialize, Serialize, Clone, Debug)]
 #[serde(deny_unknown_fields)]
 pub struct GovernorCfg {
-    /// Undamped natural frequency of the rack dynamics [rad/s].
+    /// Undamped natural frequency of the rack dynamics \[rad/s\].
     pub natural_frequency_rad_s: f64,
     /// Damping ratio.
     pub damping_ratio: f64,
-    /// Rack travel per rpm of speed below the set speed [% per rpm] (inverse droop).
+    /// Rack travel per rpm of speed below the set speed \[% per rpm\] (inverse droop).
     pub gain_pct_per_rpm: f64,
-    /// Idle (minimum) rack [%].
+    /// Idle (minimum) rack \[%\].
     pub min_rack_pct: f64,
-    /// Full-load stop [%].
+    /// Full-load stop \[%\].
     pub max_rack_pct: f64,
 }
 
@@ -626,7 +626,7 @@ pub struct GovernorCfg {
 #[derive(Deserialize, Serialize, Clone, Debug)]
 #[serde(deny_unknown_fields)]
 pub struct BrakeCfg {
-    /// Constant torque part C1 [N m].
+    /// Constant torque part C1 \[N m\].
     pub c1_nm: f64,
     /// Speed exponent s (2 for a hydraulic brake).
     pub speed_exponent: f64,
@@ -634,7 +634,7 @@ pub struct BrakeCfg {
     pub fill_time_constant_s: f64,
     /// Full-load torque curve defining "load %": speeds \[rpm\].
     pub full_load_speed_rpm: Vec<f64>,
-    /// Full-load torque at those speeds [N m].
+    /// Full-load torque at those speeds \[N m\].
     pub full_load_torque_nm: Vec<f64>,
 }
 

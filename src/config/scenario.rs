@@ -37,7 +37,7 @@ pub struct ScenarioConfig {
 pub struct InitialCfg {
     /// Engine speed \[rpm\].
     pub speed_rpm: f64,
-    /// Brake load [% of full-load torque at this speed].
+    /// Brake load \[% of full-load torque at this speed\].
     pub load_pct: f64,
 }
 
@@ -77,6 +77,6 @@ pub struct AmbientCfg {
 pub struct OilCfg {
     /// SAE grade, e.g. "SAE 30", "15W-40".
     pub grade: String,
-    /// Mean oil temperature [°C].
+    /// Mean oil temperature \[°C\].
     pub temperature_c: f64,
 }

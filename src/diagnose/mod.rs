@@ -63,7 +63,7 @@ pub struct Gain {
     pub validation_rmse_before: BTreeMap<String, f64>,
     /// RMSE of the extended model per channel.
     pub validation_rmse_after: BTreeMap<String, f64>,
-    /// 100 (1 − after/before) per channel [%].
+    /// 100 (1 − after/before) per channel \[%\].
     pub gain_pct: BTreeMap<String, f64>,
     /// Noise σ of the validation data per channel (the floor of any RMSE).
     pub noise: BTreeMap<String, f64>,

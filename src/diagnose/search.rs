@@ -225,7 +225,7 @@ pub struct Cause {
     pub parameters: BTreeMap<String, f64>,
     /// Standard error of the fitted parameter.
     pub std_err: f64,
-    /// BIC drop it brought when added [-].
+    /// BIC drop it brought when added \[-\].
     pub delta_bic: f64,
 }
 

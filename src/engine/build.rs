@@ -43,7 +43,7 @@ pub struct Wall {
 /// Turbocharger constants \[SI\].
 #[derive(Clone, Debug)]
 pub struct TurboParams {
-    /// Rotor inertia [kg m²].
+    /// Rotor inertia \[kg m²\].
     pub inertia: f64,
     /// Mechanical efficiency.
     pub mech_eff: f64,
@@ -51,7 +51,7 @@ pub struct TurboParams {
     pub filter_dp: f64,
     /// Exhaust back pressure above ambient \[Pa\].
     pub backpressure: f64,
-    /// Floor of the shaft speed in the torque balance [rad/s].
+    /// Floor of the shaft speed in the torque balance \[rad/s\].
     pub min_omega: f64,
     /// Calibration multipliers.
     pub turbine_flow_scale: f64,
@@ -68,7 +68,7 @@ pub struct AftercoolerParams {
     pub eff_low: f64,
     /// Effectiveness at the reference flow.
     pub eff_ref: f64,
-    /// Reference flow [kg/s].
+    /// Reference flow \[kg/s\].
     pub mdot_ref: f64,
     /// Flow constant C in ṁ = C sqrt(ρ) regRoot(Δp) \[m²\].
     pub flow_const: f64,
@@ -88,9 +88,9 @@ pub enum Friction {
     MeanFmep {
         /// fmep at the reference speed \[Pa\].
         fmep_ref: f64,
-        /// Slope [Pa per rad/s].
+        /// Slope \[Pa per rad/s\].
         slope: f64,
-        /// Reference speed [rad/s].
+        /// Reference speed \[rad/s\].
         omega_ref: f64,
     },
 }
@@ -114,7 +114,7 @@ pub struct Mechanisms {
     pub oil_viscosity_exponent: Option<f64>,
     /// Blowby: equivalent leak area C_d·A per cylinder \[m²\] (0: none).
     pub blowby_cda: f64,
-    /// Transient compressor: (c, a_max [rad/s²], filter time \[s\]).
+    /// Transient compressor: (c, a_max \[rad/s²\], filter time \[s\]).
     pub transient_compressor: Option<(f64, f64, f64)>,
     /// Aftercooler outlet-temperature time constant \[s\].
     pub aftercooler_tau: Option<f64>,
@@ -166,15 +166,15 @@ pub struct Engine {
     pub angles: EventAngles,
     /// Gas properties.
     pub gas: GasModel,
-    /// Lower heating value [J/kg].
+    /// Lower heating value \[J/kg\].
     pub lhv: f64,
-    /// Sensible enthalpy the fuel brings [J/kg] (0: liquid fuel at 298 K).
+    /// Sensible enthalpy the fuel brings \[J/kg\] (0: liquid fuel at 298 K).
     pub fuel_enthalpy: f64,
     /// SOI before TDC at the reference speed \[rad\].
     pub soi_btdc: f64,
-    /// SOI advance [rad per rad/s].
+    /// SOI advance \[rad per rad/s\].
     pub soi_advance: f64,
-    /// Reference speed of the SOI [rad/s].
+    /// Reference speed of the SOI \[rad/s\].
     pub soi_ref_omega: f64,
     /// Injection duration at the reference fuel \[rad\].
     pub inj_dur_ref: f64,
@@ -186,7 +186,7 @@ pub struct Engine {
     pub cyl_fuel_factor: Vec<f64>,
     /// Pump map: rack fractions.
     pub pump_rack: Vec<f64>,
-    /// Pump map: speeds [rad/s].
+    /// Pump map: speeds \[rad/s\].
     pub pump_omega: Vec<f64>,
     /// Pump map: fuel per stroke \[kg\], row per rack.
     pub pump_fuel: Vec<Vec<f64>>,
@@ -208,7 +208,7 @@ pub struct Engine {
     pub mech: Mechanisms,
     /// Heat-transfer multiplier.
     pub ht_multiplier: f64,
-    /// Further multiplier on the prechamber heat-transfer coefficient [-].
+    /// Further multiplier on the prechamber heat-transfer coefficient \[-\].
     pub ht_pc_multiplier: f64,
     /// Walls: head, piston, liner, prechamber.
     pub walls: [Wall; 4],
@@ -220,7 +220,7 @@ pub struct Engine {
     pub v_exb: f64,
     /// Exhaust branch (0 or 1) of each cylinder.
     pub branch_of: Vec<usize>,
-    /// Exhaust wall conductance [W/K].
+    /// Exhaust wall conductance \[W/K\].
     pub ex_wall_g: f64,
     /// Exhaust wall temperature \[K\].
     pub ex_wall_t: f64,
@@ -237,7 +237,7 @@ pub struct Engine {
     pub ac: AftercoolerParams,
     /// Friction model.
     pub friction: Friction,
-    /// Total crank-train inertia [kg m²].
+    /// Total crank-train inertia \[kg m²\].
     pub inertia: f64,
     /// Governor.
     pub governor: GovernorParams,
@@ -245,11 +245,11 @@ pub struct Engine {
     pub brake: BrakeParams,
     /// Smoke correlation (s1, s2 from the model; the Bosch scale's top at 10 BSN).
     pub smoke: SmokeParams,
-    /// Load demand against transient time [%], set from the scenario.
+    /// Load demand against transient time \[%\], set from the scenario.
     pub load: Schedule,
     /// Governor setting change against transient time \[rpm\], set from the scenario.
     pub lever: Schedule,
-    /// Speed at which the first SOI angles are set [rad/s].
+    /// Speed at which the first SOI angles are set \[rad/s\].
     pub initial_speed_hint: f64,
     /// 'Single-cylinder' comparison mode: every cylinder injects the fuel cylinder 1 got at
     /// its last SOI, the way a one-cylinder model copied to all cylinders behaves (1998
@@ -309,11 +309,11 @@ fn ignition_delay(c: &crate::config::model::IgnitionDelayCfg) -> IgnitionDelay {
 /// ([`Engine::preparation_factor`]).
 #[derive(Clone, Debug)]
 pub struct SprayCoupling {
-    /// Exponent n [-].
+    /// Exponent n \[-\].
     pub exponent: f64,
     /// SMD of the reference injection \[m\].
     pub smd_ref_m: f64,
-    /// Engine speed of the reference injection [rad/s].
+    /// Engine speed of the reference injection \[rad/s\].
     pub omega_ref: f64,
     /// The SMD correlation (pintle nozzle).
     pub hk: HiroyasuKadota,
@@ -325,12 +325,12 @@ pub struct SprayCoupling {
 /// that ratio enters SMD_ref/SMD, so Δp_ref's value does not matter (25 MPa, physics.md §5.4's
 /// check value).
 pub const SPRAY_DP_PA: f64 = 25e6;
-/// Fuel density for the SMD's fuel volume [kg/m³] (diesel; cancels in SMD_ref/SMD as well).
+/// Fuel density for the SMD's fuel volume \[kg/m³\] (diesel; cancels in SMD_ref/SMD as well).
 pub const FUEL_DENSITY_KG_M3: f64 = 840.0;
 
 impl SprayCoupling {
     /// The coupling of a model's `spray_coupling` block (reference fuel [mg], density
-    /// [kg/m³]).
+    /// \[kg/m³\]).
     fn from_cfg(c: &crate::config::model::SprayCouplingCfg) -> Self {
         let hk = HiroyasuKadota { a_um: HiroyasuKadota::A_PINTLE };
         let smd_ref_m =

@@ -18,22 +18,22 @@ use crate::scalar::Scalar;
 
 /// Rates of one cylinder's combustion states.
 pub struct CombustionRates<S> {
-    /// Fuel preparation rate [kg/s].
+    /// Fuel preparation rate \[kg/s\].
     pub prep: S,
-    /// Fuel burn rate [kg/s].
+    /// Fuel burn rate \[kg/s\].
     pub burn: S,
-    /// Ignition-delay integral rate [1/s].
+    /// Ignition-delay integral rate \[1/s\].
     pub ign_rate: S,
-    /// Rate of the crank angle since ignition [rad/s].
+    /// Rate of the crank angle since ignition \[rad/s\].
     pub burn_angle_rate: S,
-    /// Share of the burn in the prechamber [-] (0 for DI).
+    /// Share of the burn in the prechamber \[-\] (0 for DI).
     pub pc_share: S,
-    /// Radiation weight: 1 after ignition, 0 before [-].
+    /// Radiation weight: 1 after ignition, 0 before \[-\].
     pub radiation_gate: S,
 }
 
 impl Engine {
-    /// Trapped equivalence ratio of a cycle `φ = m_f,cyc/(F_st (m_mc + m_pc))` [-] (physics.md
+    /// Trapped equivalence ratio of a cycle `φ = m_f,cyc/(F_st (m_mc + m_pc))` \[-\] (physics.md
     /// §5.2–5.3: the correlations' φ), masses \[kg\]; `m_pc` 0 for DI.
     pub fn trapped_phi(&self, m_mc: f64, m_pc: f64, fuel_cycle: f64) -> f64 {
         fuel_cycle / ((m_mc + m_pc) * self.gas.f_stoich()).max(1e-12)
@@ -42,7 +42,7 @@ impl Engine {
     /// Watson double-Wiebe shape of cylinder `c`'s burn at its ignition: the constants of
     /// [`crate::physics::combustion::WatsonWiebe::shape`] (Watson et al. 1980; physics.md
     /// §5.2) at the measured delay τ_id = Δθ_id/ω \[s\] (`delay_angle` \[rad\] from SOI to
-    /// ignition), the trapped φ of `fuel_cycle` \[kg\] and the state `y` (ω [rad/s], chamber
+    /// ignition), the trapped φ of `fuel_cycle` \[kg\] and the state `y` (ω \[rad/s\], chamber
     /// masses \[kg\]).
     pub fn watson_shape_at_ignition(&self, c: usize, y: &[f64], delay_angle: f64, fuel_cycle: f64) -> WiebeShape<f64> {
         let l = &self.layout;
@@ -60,8 +60,8 @@ impl Engine {
     }
 
     /// Combustion rates of cylinder block `yc` (its `cyl.*` states) with modes `m`; `zone`
-    /// is where the fuel is injected (prechamber, or the main chamber for DI); ω [rad/s].
-    /// Rates as on [`CombustionRates`] ([kg/s], [1/s], [rad/s]). Laws: the Livengood–Wu
+    /// is where the fuel is injected (prechamber, or the main chamber for DI); ω \[rad/s\].
+    /// Rates as on [`CombustionRates`] (\[kg/s\], \[1/s\], \[rad/s\]). Laws: the Livengood–Wu
     /// delay integral of the selected correlation (physics.md §5.3) at the zone's p and T,
     /// with S̄p = ω S/π and the trapped φ = m_f,cyc/(F_st m); then Whitehouse–Way P and R
     /// (physics.md §5.1: P at the zone's p_O2, R at the share-weighted p_O2 and T of both

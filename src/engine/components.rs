@@ -22,9 +22,9 @@ use std::f64::consts::PI;
 
 /// Heat-transfer coefficients of one cylinder.
 pub struct CylinderHeat<S> {
-    /// Main chamber [W/m²/K].
+    /// Main chamber \[W/m²/K\].
     pub h_main: S,
-    /// Prechamber [W/m²/K] (0 for DI).
+    /// Prechamber \[W/m²/K\] (0 for DI).
     pub h_pre: S,
     /// Radiation weight 0–1 (Annand only).
     pub radiation: S,
@@ -32,7 +32,7 @@ pub struct CylinderHeat<S> {
 
 /// Compressor operating point.
 pub struct CompressorFlow<S> {
-    /// Mass flow into the aftercooler hot side [kg/s] (negative in back-flow).
+    /// Mass flow into the aftercooler hot side \[kg/s\] (negative in back-flow).
     pub mdot: S,
     /// Outlet total temperature \[K\].
     pub t02: S,
@@ -96,7 +96,7 @@ pub fn calibrated_rezeka_henein(
 }
 
 impl Wall {
-    /// dT/dt of the gas-side and coolant-side nodes [K/s] (physics.md §6.3; equations on
+    /// dT/dt of the gas-side and coolant-side nodes \[K/s\] (physics.md §6.3; equations on
     /// [`wall_node_rates`]), with the heat capacities divided by `divisor` (> 1 only in the
     /// steady-state search). `q_gas` \[W\] into the surface, node and sink temperatures \[K\].
     pub fn node_rates<S: Scalar>(&self, q_gas: S, t_wg: S, t_wc: S, t_sink: f64, divisor: f64) -> (S, S) {
@@ -114,15 +114,15 @@ impl Engine {
     }
 
     /// Fuel per stroke m_f,cyc = f(y, ω) \[kg\] from the pump map, bilinear in rack fraction y
-    /// [-] and speed ω [rad/s], clamped at the table edges (physics.md §10.2; NTUA: measured
+    /// \[-\] and speed ω \[rad/s\], clamped at the table edges (physics.md §10.2; NTUA: measured
     /// Bosch PE-P map).
     pub fn fuel_per_stroke(&self, rack: f64, omega: f64) -> f64 {
         let col: Vec<f64> = self.pump_fuel.iter().map(|row| interp1(&self.pump_omega, row, omega)).collect();
         interp1(&self.pump_rack, &col, rack).max(0.0)
     }
 
-    /// Whitehouse–Way preparation-constant factor K/K_ref [-] of an injection of `fuel` \[kg\]
-    /// into gas of density `rho` [kg/m³] (the injection chamber at SOI) at engine speed
+    /// Whitehouse–Way preparation-constant factor K/K_ref \[-\] of an injection of `fuel` \[kg\]
+    /// into gas of density `rho` \[kg/m³\] (the injection chamber at SOI) at engine speed
     /// `omega` [rad/s]: NTUA's `(SMD_ref/SMD)^n` with SMD = A Δp^−0.135 ρ^0.121 V_f^0.131
     /// (Hiroyasu & Kadota; physics.md §5.1, §5.4) and Δp ∝ ω² ([`super::build::SPRAY_DP_PA`]);
     /// the fuel density cancels, so K/K_ref = (ω/ω_ref)^(0.27 n) (ρ_ref/ρ)^(0.121 n)
@@ -138,7 +138,7 @@ impl Engine {
         }
     }
 
-    /// Injection duration Δθ_inj = max(Δθ_ref m_f/m_f,ref, Δθ_min) [rad of crank], fuel m_f
+    /// Injection duration Δθ_inj = max(Δθ_ref m_f/m_f,ref, Δθ_min) \[rad of crank\], fuel m_f
     /// \[kg\]: proportional to the fuel quantity, at least the minimum. The project's
     /// construction: a rectangular rate of fixed height per crank angle (physics.md §5.1 \[F\]:
     /// no measured needle lift).
@@ -146,16 +146,16 @@ impl Engine {
         (self.inj_dur_ref * fuel / self.inj_fuel_ref).max(self.inj_dur_min)
     }
 
-    /// Full-load torque [N m] at speed ω [rad/s] (defines "load %"), interpolated in the
+    /// Full-load torque \[N m\] at speed ω \[rad/s\] (defines "load %"), interpolated in the
     /// model's curve ([`crate::physics::brake::BrakeParams::full_load_torque`]).
     pub fn full_load_torque(&self, omega: f64) -> f64 {
         self.brake.full_load_torque(omega)
     }
 
-    /// Compressor flow from the map at shaft speed ω_tc [rad/s] and pressure ratio `pr`,
+    /// Compressor flow from the map at shaft speed ω_tc \[rad/s\] and pressure ratio `pr`,
     /// inlet p1 \[Pa\], T1 \[K\]: ṁ = ṁ_corr (p1/p_ref)/sqrt(T1/T_ref), and the outlet
     /// temperature of [`compressor_outlet_temperature`] (physics.md §9.1–9.2: T02 = T1 (1 +
-    /// (PR^((γ−1)/γ) − 1)/η) for PR ≥ 1, the expansion form below); `pr` [-], ṁ [kg/s], T02
+    /// (PR^((γ−1)/γ) − 1)/η) for PR ≥ 1, the expansion form below); `pr` \[-\], ṁ \[kg/s\], T02
     /// \[K\]. η is softly floored at 0.3 (off-map extrapolation would otherwise heat the
     /// charge without bound), γ is that of air at T1.
     pub fn compressor_flow<S: Scalar>(
@@ -180,7 +180,7 @@ impl Engine {
     /// Aftercooler core flow from the hot side to the intake manifold [kg/s]:
     /// ṁ = C sqrt(ρ_up) regRoot(Δp) (quadratic loss Δp = ṁ²/(C² ρ), regularised near Δp = 0).
     /// The loss is physics.md §9.6's Δp_ac = k_ac ṁ²/ρ (C = 1/sqrt(k_ac) \[m²\]); regRoot is
-    /// Modelica's (physics.md §3.3) with δ = 50 Pa. ρ [kg/m³], Δp \[Pa\]. Also returns whether
+    /// Modelica's (physics.md §3.3) with δ = 50 Pa. ρ \[kg/m³\], Δp \[Pa\]. Also returns whether
     /// the hot side is the donor.
     pub fn aftercooler_flow<S: Scalar>(&self, cac: &Gas<S>, im: &Gas<S>) -> (S, bool) {
         let dp = cac.p - im.p;
@@ -189,23 +189,23 @@ impl Engine {
         (rho.sqrt() * reg_root(dp, 50.0) * self.ac.flow_const, donor)
     }
 
-    /// Aftercooler effectiveness ε = ε_low + (ε_ref − ε_low) ṁ/ṁ_ref [-], ṁ [kg/s]: linear in
-    /// flow between the zero-flow and reference values, held within [0, 1] ("a function of
+    /// Aftercooler effectiveness ε = ε_low + (ε_ref − ε_low) ṁ/ṁ_ref \[-\], ṁ [kg/s]: linear in
+    /// flow between the zero-flow and reference values, held within \[0, 1\] ("a function of
     /// load", 1998 paper), for T2' = T2 − ε (T2 − T_w) (physics.md §9.6).
     pub fn aftercooler_effectiveness<S: Scalar>(&self, mdot: S) -> S {
         let e = (mdot / self.ac.mdot_ref) * (self.ac.eff_ref - self.ac.eff_low) + self.ac.eff_low;
         soft_clamp(e, 0.0, 1.0, 0.01)
     }
 
-    /// One turbine entry fed by an exhaust branch: (mass flow [kg/s], power \[W\]) at the
+    /// One turbine entry fed by an exhaust branch: (mass flow \[kg/s\], power \[W\]) at the
     /// branch's p03 \[Pa\], T03 \[K\], cp and γ, outlet pressure `p4` \[Pa\] and shaft
-    /// speed ω_tc [rad/s] (physics.md §9.3; [`crate::turbo::Turbine::turbine_entry`]).
+    /// speed ω_tc \[rad/s\] (physics.md §9.3; [`crate::turbo::Turbine::turbine_entry`]).
     pub fn turbine_flow<S: Scalar>(&self, g: &Gas<S>, p4: f64, omega_tc: S, counter: &ExtrapCounter) -> (S, S) {
         let tp = self.turbine.turbine_entry(g.p, g.t, c(p4), omega_tc, g.cp, g.gamma, counter);
         (tp.mdot, tp.power)
     }
 
-    /// Heat-transfer coefficients of the main chamber and the prechamber [W/m²/K] and the
+    /// Heat-transfer coefficients of the main chamber and the prechamber \[W/m²/K\] and the
     /// radiation weight, by the selected correlation, times the calibration multiplier.
     /// Annand: velocity S̄p (prechamber: max(S̄p, |u_throat|)), radiation after ignition.
     /// Woschni: gas-exchange constants while a valve is open, compression constants before
@@ -213,7 +213,7 @@ impl Engine {
     /// radiation is inside Woschni's correlation. Equations and sources on
     /// [`crate::physics::heat_transfer::Annand`] (physics.md §6.1) and
     /// [`crate::physics::heat_transfer::Woschni`] (physics.md §6.2). `crank_phi` \[rad\],
-    /// `v_mc` \[m³\], `mean_piston_speed` and `u_throat` [m/s].
+    /// `v_mc` \[m³\], `mean_piston_speed` and `u_throat` \[m/s\].
     #[allow(clippy::too_many_arguments)]
     pub fn cylinder_heat_transfer<S: Scalar>(
         &self,
@@ -268,7 +268,7 @@ impl Engine {
 
     /// Gas-to-wall heat flow `Q̇ = h A (T_g − T_w) + c(w) A (T_g⁴ − T_w⁴)` \[W\]: Annand
     /// convection plus radiation while `radiating` w (0–1) (Annand 1963; physics.md §6.1).
-    /// h [W/(m² K)], A \[m²\], T \[K\].
+    /// h \[W/(m² K)\], A \[m²\], T \[K\].
     pub fn wall_heat<S: Scalar>(&self, h: S, area: S, t_gas: S, t_wall: S, radiating: S) -> S {
         self.annand.heat_flow(h, area, t_gas, t_wall, radiating) * 1.0
     }
@@ -276,7 +276,7 @@ impl Engine {
     /// Oil viscosity the friction sees [Pa s]: with the `oil_viscosity_friction` mechanism
     /// μ_ref (μ/μ_ref)^s of the scenario's oil μ, else the reference oil μ_ref of the friction
     /// constants. Constant for a run: evaluated once at set-up into `Environment::mu_friction`.
-    /// μ, μ_ref [Pa s] (Vogel, physics.md §8). The power law in s is the project's
+    /// μ, μ_ref \[Pa s\] (Vogel, physics.md §8). The power law in s is the project's
     /// construction (a mechanism knob: s = 0 friction blind to the oil, s = 1 the full
     /// viscosity dependence of the hydrodynamic terms of physics.md §7.1), not from a source.
     pub fn friction_viscosity_for(&self, mu_oil: f64, mu_oil_ref: f64) -> f64 {
@@ -287,10 +287,10 @@ impl Engine {
         }
     }
 
-    /// Friction torque of one cylinder [N m] at its crank angle φ from firing TDC \[rad\]:
+    /// Friction torque of one cylinder \[N m\] at its crank angle φ from firing TDC \[rad\]:
     /// Rezeka–Henein terms 1–4 (physics.md §7.1), 0 for the mean-fmep model (all of it is in
-    /// [`Self::engine_friction`]). `sin_phi` = sin φ [-] (from the slider kinematics),
-    /// ω [rad/s], `p_cyl` \[Pa\], `dxdth` [m/rad].
+    /// [`Self::engine_friction`]). `sin_phi` = sin φ \[-\] (from the slider kinematics),
+    /// ω \[rad/s\], `p_cyl` \[Pa\], `dxdth` \[m/rad\].
     pub fn cylinder_friction<S: Scalar>(
         &self,
         phi: S,
@@ -308,8 +308,8 @@ impl Engine {
         }
     }
 
-    /// Engine-level friction torque [N m] (auxiliaries and bearings, or the whole mean fmep)
-    /// at ω [rad/s]. Rezeka–Henein: terms 5 + 6 (physics.md §7.1). Mean fmep:
+    /// Engine-level friction torque \[N m\] (auxiliaries and bearings, or the whole mean fmep)
+    /// at ω \[rad/s\]. Rezeka–Henein: terms 5 + 6 (physics.md §7.1). Mean fmep:
     /// `T = fmep V_d/(4π) sgn_s(ω)`, fmep = fmep_ref + k (ω − ω_ref) \[Pa\] (definition of mean
     /// effective pressure; the fmep linear in speed is the project's simplification of the
     /// physics.md §7.4 mean-fmep approach).
@@ -345,7 +345,7 @@ impl Engine {
     }
 
     /// Corrected compressor speed N_corr = ω (30/π)/sqrt(T1/T_ref) \[rpm\] from the shaft
-    /// speed ω [rad/s] and the inlet temperature T1 \[K\] (physics.md §9.1).
+    /// speed ω \[rad/s\] and the inlet temperature T1 \[K\] (physics.md §9.1).
     pub fn compressor_corrected_speed<S: Scalar>(&self, omega_tc: S, t1: f64) -> S {
         omega_tc * (30.0 / PI) / (t1 / self.compressor.t_ref()).sqrt()
     }
@@ -361,8 +361,8 @@ impl Engine {
     /// shaft accelerates: during acceleration the compressor gives a lower ratio than its
     /// steady map at the same flow, so the map is read at PR_st = PR / (1 − c ā/a_max),
     /// the inverse of PR_tr = PR_st (1 − c ā/a_max). Only acceleration counts, and only
-    /// in the transient (the steady search runs the shaft with a reduced inertia). PR [-],
-    /// p1 \[Pa\], ā the filtered shaft acceleration state [rad/s²].
+    /// in the transient (the steady search runs the shaft with a reduced inertia). PR \[-\],
+    /// p1 \[Pa\], ā the filtered shaft acceleration state \[rad/s²\].
     pub fn compressor_pressure_ratio<S: Scalar>(&self, cac: &Gas<S>, p1: f64, y: &[S], modes: &Modes) -> S {
         let pr = cac.p / p1;
         match (self.mech.transient_compressor, self.layout.turbo_accel) {
@@ -384,7 +384,7 @@ mod tests {
         Engine::embedded_for_tests()
     }
 
-    /// A gas volume of `v` [m³] holding air at p [Pa] and T [K].
+    /// A gas volume of `v` \[m³\] holding air at p [Pa] and T [K].
     fn air(e: &Engine, p: f64, t: f64, v: f64) -> Gas<f64> {
         let m = p * v / (e.gas.r_gas(0.0) * t);
         e.gas_state(&[m, 0.0, m * e.gas.u_sensible(t, 0.0)], v)

@@ -63,7 +63,7 @@ pub struct CylModes {
     pub ev_open_at: Option<f64>,
     /// Injection under way.
     pub injecting: bool,
-    /// Injection rate per crank angle [kg/rad].
+    /// Injection rate per crank angle \[kg/rad\].
     pub inj_rate_per_rad: f64,
     /// Fuel of the current cycle, set at SOI \[kg\].
     pub fuel_cycle: f64,
@@ -110,9 +110,9 @@ pub struct Modes {
     pub transient: bool,
     /// Governor speed setting before any lever movement \[rpm\].
     pub speed_setting0_rpm: f64,
-    /// Brake torque at load fraction 1 and the reference speed [N m].
+    /// Brake torque at load fraction 1 and the reference speed \[N m\].
     pub brake_ref_torque: f64,
-    /// Reference speed of the brake law [rad/s].
+    /// Reference speed of the brake law \[rad/s\].
     pub brake_ref_omega: f64,
     /// Which crank-angle event kinds stop and restart the solver, indexed by
     /// `EventKind as usize`: all of them, or SOI and EOI and any valve kinds chosen to

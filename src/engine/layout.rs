@@ -9,7 +9,7 @@
 pub mod crank {
     /// Unwrapped crank angle \[rad\], 0 at cylinder 1 firing TDC.
     pub const THETA: usize = 0;
-    /// Crankshaft angular speed [rad/s].
+    /// Crankshaft angular speed \[rad/s\].
     pub const OMEGA: usize = 1;
     /// Block length.
     pub const LEN: usize = 2;
@@ -17,9 +17,9 @@ pub mod crank {
 
 /// Governor block.
 pub mod gov {
-    /// Rack position [fraction of full travel].
+    /// Rack position \[fraction of full travel\].
     pub const RACK: usize = 0;
-    /// Rack velocity [1/s].
+    /// Rack velocity \[1/s\].
     pub const RATE: usize = 1;
     /// Block length.
     pub const LEN: usize = 2;
@@ -49,7 +49,7 @@ pub mod cyl {
     pub const F_PREP: usize = 7;
     /// Cumulative fuel burned \[kg\].
     pub const F_BURN: usize = 8;
-    /// Ignition-delay integral ∫dt/τ_id since start of injection [-].
+    /// Ignition-delay integral ∫dt/τ_id since start of injection \[-\].
     pub const IGN: usize = 9;
     /// Cumulative indicated work ∫p dV \[J\].
     pub const W: usize = 10;
@@ -121,9 +121,9 @@ pub struct Layout {
     pub acc: usize,
     /// Aftercooler outlet temperature \[K\] (aftercooler_inertia mechanism).
     pub ac_t_out: Option<usize>,
-    /// Filtered crankshaft acceleration [rad/s²] (transient_friction mechanism).
+    /// Filtered crankshaft acceleration \[rad/s²\] (transient_friction mechanism).
     pub crank_accel: Option<usize>,
-    /// Filtered turbocharger acceleration [rad/s²] (transient_compressor mechanism).
+    /// Filtered turbocharger acceleration \[rad/s²\] (transient_compressor mechanism).
     pub turbo_accel: Option<usize>,
     /// Whether cylinders have prechambers.
     pub idi: bool,

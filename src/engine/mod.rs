@@ -28,11 +28,11 @@ pub struct Environment {
     pub t_coolant: f64,
     /// Oil temperature \[K\].
     pub t_oil: f64,
-    /// Oil dynamic viscosity at `t_oil` [Pa s].
+    /// Oil dynamic viscosity at `t_oil` \[Pa s\].
     pub mu_oil: f64,
-    /// Reference viscosity of the friction constants [Pa s].
+    /// Reference viscosity of the friction constants \[Pa s\].
     pub mu_oil_ref: f64,
-    /// Viscosity the friction sees [Pa s], fixed for the run
+    /// Viscosity the friction sees \[Pa s\], fixed for the run
     /// ([`build::Engine::friction_viscosity_for`]).
     pub mu_friction: f64,
 }

@@ -16,21 +16,21 @@ use std::f64::consts::PI;
 pub struct Gas<S> {
     /// Mass \[kg\].
     pub m: S,
-    /// Burned-fuel fraction x = mb/m [-].
+    /// Burned-fuel fraction x = mb/m \[-\].
     pub x: S,
     /// Temperature \[K\].
     pub t: S,
     /// Pressure \[Pa\].
     pub p: S,
-    /// Gas constant [J/kg/K].
+    /// Gas constant \[J/kg/K\].
     pub r: S,
-    /// cp [J/kg/K].
+    /// cp \[J/kg/K\].
     pub cp: S,
     /// Ratio of specific heats.
     pub gamma: S,
-    /// Sensible specific enthalpy [J/kg].
+    /// Sensible specific enthalpy \[J/kg\].
     pub h: S,
-    /// Density [kg/m³].
+    /// Density \[kg/m³\].
     pub rho: S,
 }
 
@@ -44,9 +44,9 @@ impl<S: Scalar> Gas<S> {
 /// Contributions of one flow to a volume: mass, burned-fuel mass and enthalpy rates.
 #[derive(Clone, Copy, Debug)]
 pub struct Port<S> {
-    /// Mass rate [kg/s].
+    /// Mass rate \[kg/s\].
     pub m: S,
-    /// Burned-fuel mass rate [kg/s].
+    /// Burned-fuel mass rate \[kg/s\].
     pub mb: S,
     /// Enthalpy rate \[W\].
     pub h: S,
@@ -78,11 +78,11 @@ pub struct CylShare<S> {
     pub im: Port<S>,
     /// Flows into the cylinder's exhaust branch.
     pub ex: Port<S>,
-    /// Gas and reciprocating-inertia torque [N m].
+    /// Gas and reciprocating-inertia torque \[N m\].
     pub torque_gas: S,
-    /// Friction torque before the transient-friction factor [N m].
+    /// Friction torque before the transient-friction factor \[N m\].
     pub torque_fric: S,
-    /// Blowby mass rate [kg/s].
+    /// Blowby mass rate \[kg/s\].
     pub blowby_m: S,
     /// Blowby enthalpy rate \[W\].
     pub blowby_h: S,
@@ -107,15 +107,15 @@ impl<S: Scalar> CylShare<S> {
 /// [`Engine::summed_row_derivative`]).
 #[derive(Clone, Copy, Debug, Default)]
 pub struct SumCoefs {
-    /// 1 / equivalent crank inertia [1/(kg m²)]; 0 while the speed is held.
+    /// 1 / equivalent crank inertia \[1/(kg m²)\]; 0 while the speed is held.
     pub inv_inertia: f64,
-    /// Transient-friction factor on the friction torque [-] (1 without the mechanism).
+    /// Transient-friction factor on the friction torque \[-\] (1 without the mechanism).
     pub fric_factor: f64,
-    /// Crank speed ω [rad/s].
+    /// Crank speed ω \[rad/s\].
     pub omega: f64,
 }
 
-/// A flow `mdot` [kg/s] from volume a to b, carrying the donor's x and h.
+/// A flow `mdot` \[kg/s\] from volume a to b, carrying the donor's x and h.
 fn transfer<S: Scalar>(mdot: S, a_is_donor: bool, a: &Gas<S>, b: &Gas<S>, pa: &mut Port<S>, pb: &mut Port<S>) {
     let (x, h) = if a_is_donor { (a.x, a.h) } else { (b.x, b.h) };
     pa.add(-mdot, x, h);

@@ -12,7 +12,7 @@ use plotters::prelude::*;
 pub struct SpeedLine {
     /// Corrected speed \[rpm\].
     pub n_corr_rpm: f64,
-    /// (corrected mass flow [kg/s], pressure ratio [-]), surge → choke.
+    /// (corrected mass flow \[kg/s\], pressure ratio \[-\]), surge → choke.
     pub points: Vec<(f64, f64)>,
 }
 
@@ -23,7 +23,7 @@ pub struct CompressorMapFigure {
     pub name: String,
     /// Speed lines.
     pub lines: Vec<SpeedLine>,
-    /// Per-cycle (corrected mass flow [kg/s], pressure ratio [-]); empty if the run's
+    /// Per-cycle (corrected mass flow \[kg/s\], pressure ratio \[-\]); empty if the run's
     /// `cycles.csv` predates these columns.
     pub trajectory: Vec<(f64, f64)>,
 }

@@ -72,7 +72,7 @@ pub struct Sidecar {
 pub struct MeasuredData {
     /// Sample times from the start of the transient \[s\].
     pub t_s: Vec<f64>,
-    /// Crank angle of cylinder 1 as recorded [°CA], if present (may wrap at 720°).
+    /// Crank angle of cylinder 1 as recorded \[°CA\], if present (may wrap at 720°).
     pub crank_deg: Option<Vec<f64>>,
     /// Channels by name, in file order, each as long as `t_s`.
     pub channels: Vec<(String, Vec<f64>)>,

@@ -9,30 +9,30 @@
 use super::{interp1, pow_pos, smooth_sign};
 use crate::scalar::Scalar;
 
-/// Half-width of the smoothed sign of the brake's constant torque C1 [rad/s] (the
+/// Half-width of the smoothed sign of the brake's constant torque C1 \[rad/s\] (the
 /// mean-fmep friction uses the same).
 pub const C1_SIGN_WIDTH_RAD_S: f64 = 0.5;
 
 /// The brake's constants (model file `brake`).
 #[derive(Clone, Debug)]
 pub struct BrakeParams {
-    /// Constant torque C1 [N m].
+    /// Constant torque C1 \[N m\].
     pub c1: f64,
-    /// Speed exponent s [-] (2 for a hydraulic brake).
+    /// Speed exponent s \[-\] (2 for a hydraulic brake).
     pub exponent: f64,
     /// Fill time constant τ_fill \[s\].
     pub tau_fill: f64,
-    /// Full-load torque curve: speeds [rad/s], increasing.
+    /// Full-load torque curve: speeds \[rad/s\], increasing.
     pub fl_omega: Vec<f64>,
-    /// Full-load torque at those speeds [N m].
+    /// Full-load torque at those speeds \[N m\].
     pub fl_torque: Vec<f64>,
 }
 
 impl BrakeParams {
-    /// Brake torque `T_L = sgn(ω) (C1 + L T_ref |ω/ω_ref|^s)` [N m] (physics.md §10.3 \[L\]:
+    /// Brake torque `T_L = sgn(ω) (C1 + L T_ref |ω/ω_ref|^s)` \[N m\] (physics.md §10.3 \[L\]:
     /// the hydraulic dynamometer's T = C1 + k ω^s, with the fill coefficient k written as
-    /// L T_ref/ω_ref^s). L the fill [-], ω [rad/s], T_ref the full-load torque at ω_ref
-    /// [N m], ω_ref [rad/s]. A brake only absorbs power (T_L ω ≥ 0): the torque is odd in
+    /// L T_ref/ω_ref^s). L the fill \[-\], ω \[rad/s\], T_ref the full-load torque at ω_ref
+    /// \[N m\], ω_ref \[rad/s\]. A brake only absorbs power (T_L ω ≥ 0): the torque is odd in
     /// ω, so a stalling engine is not driven backwards by C1, and C1's sign is smoothed over
     /// ±[`C1_SIGN_WIDTH_RAD_S`] (relative change 8e-6 at 1180 rpm) for the implicit solver.
     pub fn torque<S: Scalar>(&self, load: S, omega: S, t_ref: f64, omega_ref: f64) -> S {
@@ -43,14 +43,14 @@ impl BrakeParams {
         load * ratio * t_ref + c1
     }
 
-    /// Fill lag `dL/dt = (L_cmd − L)/τ_fill` [1/s] (physics.md §10.3: the brake follows
-    /// its lever with a first-order lag). L, L_cmd [-] (the lever's load demand / 100).
+    /// Fill lag `dL/dt = (L_cmd − L)/τ_fill` \[1/s\] (physics.md §10.3: the brake follows
+    /// its lever with a first-order lag). L, L_cmd \[-\] (the lever's load demand / 100).
     pub fn fill_rate<S: Scalar>(&self, load: S, load_cmd: f64) -> S {
         (-load + load_cmd) / self.tau_fill
     }
 
-    /// Full-load torque at ω [N m], linear between the curve's points and held beyond its
-    /// ends; ω [rad/s]. "Load %" is a fraction of it at the transient's initial speed.
+    /// Full-load torque at ω \[N m\], linear between the curve's points and held beyond its
+    /// ends; ω \[rad/s\]. "Load %" is a fraction of it at the transient's initial speed.
     pub fn full_load_torque(&self, omega: f64) -> f64 {
         interp1(&self.fl_omega, &self.fl_torque, omega)
     }

@@ -12,10 +12,10 @@ use super::{pow_pos, pow_pos_s, soft_floor};
 use crate::scalar::Scalar;
 use std::f64::consts::PI;
 
-/// Molar gas constant as used by Hardenberg & Hase [J/(mol K)].
+/// Molar gas constant as used by Hardenberg & Hase \[J/(mol K)\].
 pub const R_MOLAR_HH: f64 = 8.3143;
 
-/// Molar mass of O2 [kg/kmol].
+/// Molar mass of O2 \[kg/kmol\].
 pub const M_O2: f64 = 31.998;
 
 /// One standard atmosphere [Pa] (Wolfer's pressure unit).
@@ -27,18 +27,18 @@ const T_FLOOR_K: f64 = 200.0;
 /// Pressure floor of the power-law delay correlations [bar].
 const P_FLOOR_BAR: f64 = 0.1;
 
-/// Crank speed floor where a correlation divides by ω [rad/s].
+/// Crank speed floor where a correlation divides by ω \[rad/s\].
 const OMEGA_FLOOR: f64 = 1.0;
 
 /// Hardenberg & Hase (1979, SAE 790493; Heywood 1988 eq. 10.37) ignition delay in
 /// crank-angle degrees:
 ///
 /// ```text
-/// τ_id [°CA] = (0.36 + 0.22 S̄p) · exp[ E_A (1/(R̃ T) − 1/17190) (21.2/(p − 12.4))^0.63 ]
+/// τ_id \[°CA\] = (0.36 + 0.22 S̄p) · exp[ E_A (1/(R̃ T) − 1/17190) (21.2/(p − 12.4))^0.63 ]
 /// E_A = 618 840/(CN + 25) J/mol,  R̃ = 8.3143 J/(mol K),  p in bar
 /// ```
 ///
-/// `p_pa` \[Pa\], `t_k` \[K\], `mean_piston_speed` S̄p [m/s], `cetane` CN [-]. Returns °CA.
+/// `p_pa` \[Pa\], `t_k` \[K\], `mean_piston_speed` S̄p \[m/s\], `cetane` CN \[-\]. Returns °CA.
 /// The correlation needs p > 12.4 bar: `p − 12.4 bar` is softly floored at 0.5 bar, T at
 /// 200 K and CN + 25 at 5, so the result stays finite (and very long) at low pressure.
 pub fn hardenberg_hase_deg<S: Scalar>(p_pa: S, t_k: S, mean_piston_speed: S, cetane: f64) -> S {
@@ -50,7 +50,7 @@ pub fn hardenberg_hase_deg<S: Scalar>(p_pa: S, t_k: S, mean_piston_speed: S, cet
     (arrh * press * e_a).exp() * (mean_piston_speed * 0.22 + 0.36)
 }
 
-/// Hardenberg & Hase delay in seconds: `τ [s] = τ[°CA] · (π/180)/ω`, ω [rad/s]
+/// Hardenberg & Hase delay in seconds: `τ [s] = τ[°CA] · (π/180)/ω`, ω \[rad/s\]
 /// (softly floored at 1 rad/s); other arguments as [`hardenberg_hase_deg`].
 pub fn hardenberg_hase_s<S: Scalar>(p_pa: S, t_k: S, mean_piston_speed: S, cetane: f64, omega: S) -> S {
     hardenberg_hase_deg(p_pa, t_k, mean_piston_speed, cetane) * (PI / 180.0) / soft_floor(omega, OMEGA_FLOOR, 0.5)
@@ -76,7 +76,7 @@ pub fn watson_s<S: Scalar>(p_pa: S, t_k: S) -> S {
 /// Assanis, Filipi, Fiveland & Syrimis (2003, J. Eng. Gas Turbines Power 125:450),
 /// designed for transients: `τ_id [ms] = 2.4 φ^−0.2 p̄[bar]^−1.02 exp(2100/T̄)`, p̄ and T̄
 /// the means over the delay (or instantaneous values in a Livengood–Wu integral).
-/// `p_pa` \[Pa\], `t_k` \[K\], `phi` equivalence ratio [-] (softly floored at 0.05).
+/// `p_pa` \[Pa\], `t_k` \[K\], `phi` equivalence ratio \[-\] (softly floored at 0.05).
 /// Returns seconds.
 pub fn assanis_s<S: Scalar>(p_pa: S, t_k: S, phi: S) -> S {
     let p_bar = soft_floor(p_pa * 1e-5, P_FLOOR_BAR, 0.05);
@@ -114,9 +114,9 @@ pub enum IgnitionDelayCorrelation {
 pub struct IgnitionDelay {
     /// Correlation.
     pub correlation: IgnitionDelayCorrelation,
-    /// Fuel cetane number [-] (Hardenberg–Hase only).
+    /// Fuel cetane number \[-\] (Hardenberg–Hase only).
     pub cetane_number: f64,
-    /// Multiplier on τ_id [-].
+    /// Multiplier on τ_id \[-\].
     pub multiplier: f64,
 }
 
@@ -127,8 +127,8 @@ impl Default for IgnitionDelay {
 }
 
 impl IgnitionDelay {
-    /// τ_id \[s\] of the selected correlation times `multiplier`; p \[Pa\], T \[K\], φ [-],
-    /// S̄p [m/s], ω [rad/s] (arguments a correlation does not use are ignored). The
+    /// τ_id \[s\] of the selected correlation times `multiplier`; p \[Pa\], T \[K\], φ \[-\],
+    /// S̄p \[m/s\], ω \[rad/s\] (arguments a correlation does not use are ignored). The
     /// correlations and their sources are on the functions (physics.md §5.3).
     pub fn tau_s<S: Scalar>(&self, p_pa: S, t_k: S, phi: S, mean_piston_speed: S, omega: S) -> S {
         let tau = match self.correlation {
@@ -142,7 +142,7 @@ impl IgnitionDelay {
         tau * self.multiplier
     }
 
-    /// Livengood–Wu rate `1/τ_id` [1/s] for the delay-integral state (Livengood & Wu 1955;
+    /// Livengood–Wu rate `1/τ_id` \[1/s\] for the delay-integral state (Livengood & Wu 1955;
     /// physics.md §5.3); arguments as [`Self::tau_s`].
     pub fn livengood_wu_rate<S: Scalar>(&self, p_pa: S, t_k: S, phi: S, mean_piston_speed: S, omega: S) -> S {
         livengood_wu_integrand(self.tau_s(p_pa, t_k, phi, mean_piston_speed, omega))
@@ -150,7 +150,7 @@ impl IgnitionDelay {
 }
 
 /// O2 partial pressure `p_O2 = X_O2 p = (Y_O2 M_mix/M_O2) p` \[Pa\]; p \[Pa\], Y_O2 mass
-/// fraction [-] (floored at 0; linear, so continuous), M_mix mixture molar mass [kg/kmol]
+/// fraction \[-\] (floored at 0; linear, so continuous), M_mix mixture molar mass \[kg/kmol\]
 /// (physics.md §5.1).
 pub fn oxygen_partial_pressure<S: Scalar>(p_pa: S, y_o2: S, molar_mass_mix: S) -> S {
     soft_floor(y_o2, 0.0, 0.0) * molar_mass_mix * p_pa / M_O2
@@ -160,13 +160,13 @@ pub fn oxygen_partial_pressure<S: Scalar>(p_pa: S, y_o2: S, molar_mass_mix: S) -
 /// §5.1) fuel preparation and reaction rates, in SI with ω instead of N:
 ///
 /// ```text
-/// P = K · f_K · M_i^(1−x) · M_u^x · p_O2^m                                  [kg/s]
-/// R = min_s( k_R , 1/τ_min ) · M_pu,   k_R = K' p_O2 exp(−act/T) / (ω sqrt T)   [kg/s]
+/// P = K · f_K · M_i^(1−x) · M_u^x · p_O2^m                                  \[kg/s\]
+/// R = min_s( k_R , 1/τ_min ) · M_pu,   k_R = K' p_O2 exp(−act/T) / (ω sqrt T)   \[kg/s\]
 /// dM_u/dt = ṁ_inj − P,   dM_pu/dt = P − R,   ṁ_fuel,b = R
 /// ```
 ///
 /// M_i fuel injected so far \[kg\], M_u unprepared fuel \[kg\], M_pu = ∫(P − R)dt prepared
-/// but unburned fuel \[kg\], p_O2 \[Pa\], T \[K\], ω crank speed [rad/s], f_K an extra factor
+/// but unburned fuel \[kg\], p_O2 \[Pa\], T \[K\], ω crank speed \[rad/s\], f_K an extra factor
 /// on K (e.g. the SMD scaling [`preparation_k_factor`]; 1 if unused).
 ///
 /// Limits (made smooth so the rhs can be differentiated): R ∝ M_pu, so it vanishes with
@@ -176,7 +176,7 @@ pub fn oxygen_partial_pressure<S: Scalar>(p_pa: S, y_o2: S, molar_mass_mix: S) -
 /// the reaction cannot make the system arbitrarily stiff. Negative masses or p_O2 from
 /// solver overshoot give P = R = 0.
 ///
-/// Units: K [s⁻¹ Pa^−m]; K' [K^0.5 Pa⁻¹ s⁻²] (with ω in rad/s; a K' quoted for N in rpm
+/// Units: K \[s⁻¹ Pa^−m\]; K' \[K^0.5 Pa⁻¹ s⁻²\] (with ω in rad/s; a K' quoted for N in rpm
 /// is multiplied by π/30, since K'_N/N = (K'_N π/30)/ω).
 ///
 /// Defaults [F: all to be calibrated against measured heat release or steady-state
@@ -186,19 +186,19 @@ pub fn oxygen_partial_pressure<S: Scalar>(p_pa: S, y_o2: S, molar_mass_mix: S) -
 /// 14 bar O2, 1500 rpm), τ_min = 1e-5 s, ω floor 1 rad/s.
 #[derive(Clone, Debug)]
 pub struct WhitehouseWay {
-    /// Preparation constant K [s⁻¹ Pa^−m].
+    /// Preparation constant K \[s⁻¹ Pa^−m\].
     pub k_prep: f64,
-    /// Preparation exponent x [-].
+    /// Preparation exponent x \[-\].
     pub x_exp: f64,
-    /// Oxygen exponent m [-].
+    /// Oxygen exponent m \[-\].
     pub m_o2_exp: f64,
-    /// Reaction constant K' [K^0.5 Pa⁻¹ s⁻²].
+    /// Reaction constant K' \[K^0.5 Pa⁻¹ s⁻²\].
     pub k_react: f64,
     /// Activation temperature act \[K\].
     pub act_temp_k: f64,
     /// Minimum reaction time τ_min of the smooth rate cap \[s\].
     pub min_reaction_time_s: f64,
-    /// Soft floor of ω in the reaction rate [rad/s].
+    /// Soft floor of ω in the reaction rate \[rad/s\].
     pub omega_floor: f64,
 }
 
@@ -217,9 +217,9 @@ impl Default for WhitehouseWay {
 }
 
 impl WhitehouseWay {
-    /// Preparation rate `P = K f_K M_i^(1−x) M_u^x p_O2^m` [kg/s] (Whitehouse & Way;
+    /// Preparation rate `P = K f_K M_i^(1−x) M_u^x p_O2^m` \[kg/s\] (Whitehouse & Way;
     /// physics.md §5.1).
-    /// `m_inj` M_i \[kg\], `m_unprep` M_u \[kg\], `p_o2` \[Pa\], `k_factor` f_K [-].
+    /// `m_inj` M_i \[kg\], `m_unprep` M_u \[kg\], `p_o2` \[Pa\], `k_factor` f_K \[-\].
     /// Zero whenever M_i, M_u or p_O2 ≤ 0.
     pub fn preparation_rate<S: Scalar>(&self, m_inj: S, m_unprep: S, p_o2: S, k_factor: S) -> S {
         let x = self.x_exp.clamp(0.0, 1.0);
@@ -245,9 +245,9 @@ impl WhitehouseWay {
         mi * mu * pow_pos(p_o2, self.m_o2_exp) * k_factor * self.k_prep
     }
 
-    /// Kinetic rate constant `k_R = K' p_O2 exp(−act/T)/(ω sqrt T)` [1/s] (uncapped;
+    /// Kinetic rate constant `k_R = K' p_O2 exp(−act/T)/(ω sqrt T)` \[1/s\] (uncapped;
     /// Whitehouse & Way, physics.md §5.1, with ω for N);
-    /// p_O2 \[Pa\] (floored at 0), T \[K\] (floored at 200 K), ω [rad/s] (floored).
+    /// p_O2 \[Pa\] (floored at 0), T \[K\] (floored at 200 K), ω \[rad/s\] (floored).
     pub fn reaction_rate_constant<S: Scalar>(&self, p_o2: S, t_k: S, omega: S) -> S {
         let t = soft_floor(t_k, T_FLOOR_K, 10.0);
         let w = soft_floor(omega, self.omega_floor, 0.5 * self.omega_floor);
@@ -256,17 +256,17 @@ impl WhitehouseWay {
         p * (t.recip() * (-self.act_temp_k)).exp() / (w * t.sqrt()) * self.k_react
     }
 
-    /// Reaction (burn) rate `R = k_R/(1 + k_R τ_min) · max(M_pu, 0)` [kg/s] (Whitehouse
+    /// Reaction (burn) rate `R = k_R/(1 + k_R τ_min) · max(M_pu, 0)` \[kg/s\] (Whitehouse
     /// & Way with the smooth cap described on the type; R is linear in M_pu, so the
     /// floor at 0 is its continuous extension). `m_prep_unburned` M_pu \[kg\],
-    /// p_O2 \[Pa\], T \[K\], ω [rad/s].
+    /// p_O2 \[Pa\], T \[K\], ω \[rad/s\].
     pub fn reaction_rate<S: Scalar>(&self, m_prep_unburned: S, p_o2: S, t_k: S, omega: S) -> S {
         let k = self.reaction_rate_constant(p_o2, t_k, omega);
         let k_eff = k / (k * self.min_reaction_time_s.max(0.0) + 1.0);
         k_eff * soft_floor(m_prep_unburned, 0.0, 0.0)
     }
 
-    /// Both rates (P, R) [kg/s] from (M_i, M_pu, M_u, p_O2, T, ω, f_K); see
+    /// Both rates (P, R) \[kg/s\] from (M_i, M_pu, M_u, p_O2, T, ω, f_K); see
     /// [`Self::preparation_rate`] and [`Self::reaction_rate`].
     #[allow(clippy::too_many_arguments)]
     pub fn rates<S: Scalar>(
@@ -286,15 +286,15 @@ impl WhitehouseWay {
 /// Shape constants of one Watson double-Wiebe burn (computed at ignition).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct WiebeShape<S> {
-    /// Premixed fraction β [-], in [0, 1].
+    /// Premixed fraction β \[-\], in \[0, 1\].
     pub beta: S,
-    /// Premixed exponent K1 [-].
+    /// Premixed exponent K1 \[-\].
     pub k1: S,
-    /// Premixed exponent K2 [-].
+    /// Premixed exponent K2 \[-\].
     pub k2: S,
-    /// Diffusion coefficient K3 [-].
+    /// Diffusion coefficient K3 \[-\].
     pub k3: S,
-    /// Diffusion exponent K4 [-].
+    /// Diffusion exponent K4 \[-\].
     pub k4: S,
 }
 
@@ -318,7 +318,7 @@ impl WiebeShape<f64> {
 /// m_b/m_f = β f1(τ) + (1 − β) f2(τ),    τ = (t − t_ign)/Δt_comb
 /// f1 = 1 − (1 − τ^K1)^K2,   K1 = 2 + 1.25e-8 (τ_id[ms] N[rpm])^2.4,   K2 = 5000
 /// f2 = 1 − exp(−K3 τ^K4),   K3 = 14.2/φ^0.644,   K4 = 0.79 K3^0.25
-/// β  = 1 − a φ^b / τ_id[ms]^c,  clamped to [0, 1]
+/// β  = 1 − a φ^b / τ_id[ms]^c,  clamped to \[0, 1\]
 /// ```
 ///
 /// f1 is 0 for τ ≤ 0 and 1 for τ ≥ 1; f2 continues past τ = 1 (it reaches
@@ -327,33 +327,33 @@ impl WiebeShape<f64> {
 ///
 /// Defaults: a = 0.926, b = 0.37, c = 0.26 (Watson; Heywood ranges 0.8–0.95,
 /// 0.25–0.45, 0.25–0.5), K2 = 5000, the K1/K3/K4 constants above, Δθ_comb = 125 °CA
-/// (Watson's normalisation [F: 100–140 in codes, calibrate]). The correlation was fitted
+/// (Watson's normalisation \[F: 100–140 in codes, calibrate\]). The correlation was fitted
 /// on DI engines and over-predicts premixing in an IDI prechamber.
 #[derive(Clone, Debug)]
 pub struct WatsonWiebe {
-    /// β constant a [-].
+    /// β constant a \[-\].
     pub a: f64,
-    /// β exponent of φ, b [-].
+    /// β exponent of φ, b \[-\].
     pub b: f64,
-    /// β exponent of τ_id, c [-].
+    /// β exponent of τ_id, c \[-\].
     pub c: f64,
-    /// K1 constant term [-].
+    /// K1 constant term \[-\].
     pub k1_base: f64,
-    /// K1 coefficient [-] (with τ_id in ms, N in rpm).
+    /// K1 coefficient \[-\] (with τ_id in ms, N in rpm).
     pub k1_coeff: f64,
-    /// K1 exponent [-].
+    /// K1 exponent \[-\].
     pub k1_exp: f64,
-    /// K2 [-].
+    /// K2 \[-\].
     pub k2: f64,
-    /// K3 coefficient [-].
+    /// K3 coefficient \[-\].
     pub k3_coeff: f64,
-    /// K3 exponent of φ [-].
+    /// K3 exponent of φ \[-\].
     pub k3_exp: f64,
-    /// K4 coefficient [-].
+    /// K4 coefficient \[-\].
     pub k4_coeff: f64,
-    /// K4 exponent of K3 [-].
+    /// K4 exponent of K3 \[-\].
     pub k4_exp: f64,
-    /// Combustion duration Δθ_comb [°CA].
+    /// Combustion duration Δθ_comb \[°CA\].
     pub duration_deg: f64,
 }
 
@@ -377,9 +377,9 @@ impl Default for WatsonWiebe {
 }
 
 impl WatsonWiebe {
-    /// Premixed fraction `β = 1 − a φ^b / τ_id[ms]^c`, clamped to [0, 1] [-] (Watson et al.
+    /// Premixed fraction `β = 1 − a φ^b / τ_id[ms]^c`, clamped to \[0, 1\] \[-\] (Watson et al.
     /// 1980; physics.md §5.2).
-    /// `phi` [-] (floored at 0.01), `tau_id_s` \[s\] (floored at 1 μs). The clamp is hard
+    /// `phi` \[-\] (floored at 0.01), `tau_id_s` \[s\] (floored at 1 μs). The clamp is hard
     /// (continuous): β is evaluated once per cycle at ignition.
     pub fn premixed_fraction<S: Scalar>(&self, phi: S, tau_id_s: S) -> S {
         let phi = soft_floor(phi, 0.01, 0.005);
@@ -394,7 +394,7 @@ impl WatsonWiebe {
         }
     }
 
-    /// All shape constants at ignition: β, K1 (τ_id \[s\] → ms, ω [rad/s] → rpm), K2, K3,
+    /// All shape constants at ignition: β, K1 (τ_id \[s\] → ms, ω \[rad/s\] → rpm), K2, K3,
     /// K4 (formulas on the type).
     pub fn shape<S: Scalar>(&self, phi: S, tau_id_s: S, omega: S) -> WiebeShape<S> {
         let beta = self.premixed_fraction(phi, tau_id_s);
@@ -406,14 +406,14 @@ impl WatsonWiebe {
         WiebeShape { beta, k1, k2: S::from(self.k2), k3, k4 }
     }
 
-    /// Combustion duration `Δt_comb = Δθ_comb (π/180)/ω` \[s\]; ω [rad/s] (floored).
+    /// Combustion duration `Δt_comb = Δθ_comb (π/180)/ω` \[s\]; ω \[rad/s\] (floored).
     pub fn duration_s<S: Scalar>(&self, omega: S) -> S {
         soft_floor(omega, OMEGA_FLOOR, 0.5).recip() * (self.duration_deg * PI / 180.0)
     }
 }
 
-/// Cumulative burned fraction `m_b/m_f = β f1(τ) + (1 − β) f2(τ)` [-] of a Watson
-/// double-Wiebe burn at normalised time τ = (t − t_ign)/Δt_comb [-] (Watson et al.
+/// Cumulative burned fraction `m_b/m_f = β f1(τ) + (1 − β) f2(τ)` \[-\] of a Watson
+/// double-Wiebe burn at normalised time τ = (t − t_ign)/Δt_comb \[-\] (Watson et al.
 /// 1980; formulas on [`WatsonWiebe`]). 0 for τ ≤ 0.
 pub fn burned_fraction<S: Scalar>(tau: S, shape: &WiebeShape<S>) -> S {
     if tau.re() <= 0.0 {
@@ -436,7 +436,7 @@ pub fn burned_fraction<S: Scalar>(tau: S, shape: &WiebeShape<S>) -> S {
 /// d(m_b/m_f)/dτ = β K1 K2 τ^(K1−1) (1 − τ^K1)^(K2−1) + (1 − β) K3 K4 τ^(K4−1) exp(−K3 τ^K4)
 /// ```
 ///
-/// [-]; the premixed part is 0 outside 0 < τ < 1, the whole rate 0 for τ ≤ 0. Divide
+/// \[-\]; the premixed part is 0 outside 0 < τ < 1, the whole rate 0 for τ ≤ 0. Divide
 /// by Δt_comb for d/dt.
 pub fn burn_rate_fraction<S: Scalar>(tau: S, shape: &WiebeShape<S>) -> S {
     if tau.re() <= 0.0 {
@@ -453,7 +453,7 @@ pub fn burn_rate_fraction<S: Scalar>(tau: S, shape: &WiebeShape<S>) -> S {
     shape.beta * premixed + (S::one() - shape.beta) * diffusion
 }
 
-/// Fuel burn rate `ṁ_b = m_f,tot/Δt_comb · d(m_b/m_f)/dτ` [kg/s] at time
+/// Fuel burn rate `ṁ_b = m_f,tot/Δt_comb · d(m_b/m_f)/dτ` \[kg/s\] at time
 /// `t_since_ign` after ignition \[s\]; `m_fuel_total` \[kg\], `dt_comb` \[s\] (floored at
 /// 1e-6 s). The heat release rate is this times LHV (physics.md §5.2).
 pub fn wiebe_burn_rate<S: Scalar>(t_since_ign: S, dt_comb: S, m_fuel_total: S, shape: &WiebeShape<S>) -> S {
@@ -485,7 +485,7 @@ impl HiroyasuKadota {
 
     /// SMD \[m\], `SMD = A Δp^−0.135 ρ_a^0.121 V_f^0.131` in the units of the type
     /// (Hiroyasu & Kadota; physics.md §5.4), from the mean injection pressure drop
-    /// `dp_inj_pa` \[Pa\] (floored at 0.1 MPa), the gas density `rho_gas` [kg/m³] (floored
+    /// `dp_inj_pa` \[Pa\] (floored at 0.1 MPa), the gas density `rho_gas` \[kg/m³\] (floored
     /// at 0.1) and the fuel volume per stroke (per hole) `v_fuel_m3` \[m³\] (floored at
     /// 1e-3 mm³), so SMD > 0.
     pub fn smd_m<S: Scalar>(&self, dp_inj_pa: S, rho_gas: S, v_fuel_m3: S) -> S {
@@ -497,7 +497,7 @@ impl HiroyasuKadota {
 }
 
 /// NTUA coupling of spray quality to Whitehouse–Way preparation (physics.md §5.1/§5.4,
-/// per the source papers \[F\]): `K/K_ref = (SMD_ref/SMD)^n` [-], n = 2.5 in the source
+/// per the source papers \[F\]): `K/K_ref = (SMD_ref/SMD)^n` \[-\], n = 2.5 in the source
 /// papers; SMD values \[m\] (the current one floored at 0.1 μm). Pass the result as
 /// `k_factor` to [`WhitehouseWay::preparation_rate`].
 pub fn preparation_k_factor<S: Scalar>(smd_ref_m: f64, smd_m: S, exponent: f64) -> S {

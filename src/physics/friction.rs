@@ -27,7 +27,7 @@ const CYCLE_RAD: f64 = 4.0 * PI;
 /// One group of identical plain journal bearings (Petroff torque, term 6).
 #[derive(Clone, Debug)]
 pub struct JournalBearing {
-    /// Number of bearings in the group [-].
+    /// Number of bearings in the group \[-\].
     pub count: f64,
     /// Journal diameter D_b \[m\].
     pub diameter_m: f64,
@@ -56,25 +56,25 @@ impl JournalBearing {
 /// 140 mm bore, not MWM data].
 #[derive(Clone, Debug)]
 pub struct ValveTrainFriction {
-    /// Number of intake valves per cylinder [-].
+    /// Number of intake valves per cylinder \[-\].
     pub n_intake: f64,
-    /// Number of exhaust valves per cylinder [-].
+    /// Number of exhaust valves per cylinder \[-\].
     pub n_exhaust: f64,
     /// Spring preload at closed valve \[N\].
     pub spring_preload_n: f64,
-    /// Spring rate [N/m].
+    /// Spring rate \[N/m\].
     pub spring_rate_n_per_m: f64,
     /// Maximum valve lift \[m\].
     pub lift_max_m: f64,
     /// Effective friction radius at the cam (base-circle radius) \[m\].
     pub cam_radius_m: f64,
-    /// Intake valve opening [°CA].
+    /// Intake valve opening \[°CA\].
     pub ivo_deg: f64,
-    /// Intake valve closing [°CA].
+    /// Intake valve closing \[°CA\].
     pub ivc_deg: f64,
-    /// Exhaust valve opening [°CA].
+    /// Exhaust valve opening \[°CA\].
     pub evo_deg: f64,
-    /// Exhaust valve closing [°CA].
+    /// Exhaust valve closing \[°CA\].
     pub evc_deg: f64,
 }
 
@@ -98,25 +98,25 @@ impl Default for ValveTrainFriction {
 /// Stribeck piston-ring friction coefficient (physics.md §7.2, Taraza, Henein &
 /// Bryzik 2000) with a smooth blend between its two branches.
 ///
-/// `s = μ |U_p| / W` (duty parameter, dimensionless), `W = w (p_e + p_g)` [N/m];
+/// `s = μ |U_p| / W` (duty parameter, dimensionless), `W = w (p_e + p_g)` \[N/m\];
 /// `f = f0` (boundary) for `s < s_cr`, `f = C4 s^C5` (hydrodynamic) for `s ≥ s_cr`.
 /// The branches are discontinuous at s_cr, so they are blended with a Hermite
 /// smoothstep over `[s_cr, (1 + blend_width) s_cr]`.
 ///
 /// Defaults: f0 = 0.28, s_cr = 1e-5 (per the source papers \[F\]); C5 = 0.5
 /// (hydrodynamic theory); C4 = 3.0 (middle of the physics.md 2–5 range \[F\]);
-/// blend_width = 2 (blend over [s_cr, 3 s_cr], physics.md suggestion).
+/// blend_width = 2 (blend over \[s_cr, 3 s_cr\], physics.md suggestion).
 #[derive(Clone, Debug)]
 pub struct StribeckRing {
-    /// Boundary/mixed friction coefficient f0 [-].
+    /// Boundary/mixed friction coefficient f0 \[-\].
     pub f0: f64,
-    /// Critical duty parameter s_cr [-].
+    /// Critical duty parameter s_cr \[-\].
     pub s_cr: f64,
-    /// Hydrodynamic coefficient C4 [-].
+    /// Hydrodynamic coefficient C4 \[-\].
     pub c4: f64,
-    /// Hydrodynamic exponent C5 [-].
+    /// Hydrodynamic exponent C5 \[-\].
     pub c5: f64,
-    /// Width of the blend above s_cr, in units of s_cr [-].
+    /// Width of the blend above s_cr, in units of s_cr \[-\].
     pub blend_width: f64,
 }
 
@@ -127,7 +127,7 @@ impl Default for StribeckRing {
 }
 
 impl StribeckRing {
-    /// Ring friction coefficient f(s) [-] for duty parameter `s = μ|U_p|/W` [-]:
+    /// Ring friction coefficient f(s) \[-\] for duty parameter `s = μ|U_p|/W` [-]:
     /// `f = (1 − b) f0 + b C4 s^C5`, `b = smoothstep((s − s_cr)/(blend_width s_cr))`
     /// (C¹). Source: Taraza, Henein & Bryzik (2000) via physics.md §7.2.
     pub fn coefficient<S: Scalar>(&self, s: S) -> S {
@@ -158,17 +158,17 @@ pub enum RingFrictionModel {
 /// terms is my choice \[F\].
 #[derive(Clone, Debug)]
 pub struct FrictionShares {
-    /// Term 1, piston rings hydrodynamic [-].
+    /// Term 1, piston rings hydrodynamic \[-\].
     pub ring_hydro: f64,
-    /// Term 2, piston rings mixed [-].
+    /// Term 2, piston rings mixed \[-\].
     pub ring_mixed: f64,
-    /// Term 3, piston skirt [-].
+    /// Term 3, piston skirt \[-\].
     pub skirt: f64,
-    /// Term 4, valve train [-].
+    /// Term 4, valve train \[-\].
     pub valve_train: f64,
-    /// Term 5, auxiliaries [-].
+    /// Term 5, auxiliaries \[-\].
     pub auxiliaries: f64,
-    /// Term 6, crankshaft bearings [-].
+    /// Term 6, crankshaft bearings \[-\].
     pub bearings: f64,
 }
 
@@ -184,47 +184,47 @@ impl FrictionShares {
     }
 }
 
-/// Instantaneous friction torques of one cylinder's terms 1–4 [N m] (signed as the
+/// Instantaneous friction torques of one cylinder's terms 1–4 \[N m\] (signed as the
 /// module doc says). With the Stribeck ring model, `ring_hydro` holds the whole ring
 /// friction and `ring_mixed` is zero.
 #[derive(Clone, Copy, Debug)]
 pub struct CylinderFrictionTerms<S> {
-    /// Term 1: piston rings, hydrodynamic [N m].
+    /// Term 1: piston rings, hydrodynamic \[N m\].
     pub ring_hydro: S,
-    /// Term 2: piston rings, mixed lubrication [N m].
+    /// Term 2: piston rings, mixed lubrication \[N m\].
     pub ring_mixed: S,
-    /// Term 3: piston skirt, hydrodynamic [N m].
+    /// Term 3: piston skirt, hydrodynamic \[N m\].
     pub skirt: S,
-    /// Term 4: valve train [N m].
+    /// Term 4: valve train \[N m\].
     pub valve_train: S,
 }
 
 impl<S: Scalar> CylinderFrictionTerms<S> {
-    /// Sum of the four terms [N m].
+    /// Sum of the four terms \[N m\].
     pub fn total(&self) -> S {
         self.ring_hydro + self.ring_mixed + self.skirt + self.valve_train
     }
 }
 
-/// Cycle-mean friction torque of the whole engine by component [N m].
+/// Cycle-mean friction torque of the whole engine by component \[N m\].
 #[derive(Clone, Debug, PartialEq)]
 pub struct FrictionBreakdown {
-    /// Term 1 (all cylinders) [N m].
+    /// Term 1 (all cylinders) \[N m\].
     pub ring_hydro: f64,
-    /// Term 2 (all cylinders) [N m].
+    /// Term 2 (all cylinders) \[N m\].
     pub ring_mixed: f64,
-    /// Term 3 (all cylinders) [N m].
+    /// Term 3 (all cylinders) \[N m\].
     pub skirt: f64,
-    /// Term 4 (all cylinders) [N m].
+    /// Term 4 (all cylinders) \[N m\].
     pub valve_train: f64,
-    /// Term 5 [N m].
+    /// Term 5 \[N m\].
     pub auxiliaries: f64,
-    /// Term 6 [N m].
+    /// Term 6 \[N m\].
     pub bearings: f64,
 }
 
 impl FrictionBreakdown {
-    /// Total cycle-mean friction torque [N m].
+    /// Total cycle-mean friction torque \[N m\].
     pub fn total(&self) -> f64 {
         self.ring_hydro + self.ring_mixed + self.skirt + self.valve_train + self.auxiliaries + self.bearings
     }
@@ -268,9 +268,9 @@ impl std::error::Error for FrictionError {}
 /// [`RezekaHenein::cycle_mean`].
 #[derive(Clone, Debug)]
 pub struct FmepReference<'a> {
-    /// Engine speed ω [rad/s] (> 0).
+    /// Engine speed ω \[rad/s\] (> 0).
     pub omega: f64,
-    /// Oil dynamic viscosity μ [Pa s] (> 0), e.g. from [`super::oil`].
+    /// Oil dynamic viscosity μ \[Pa s\] (> 0), e.g. from [`super::oil`].
     pub mu_oil: f64,
     /// One cycle of a representative cylinder pressure \[Pa\], equally spaced in crank
     /// angle over 720°, sample i at θ_i = i·720°/n from firing TDC (periodic, so the
@@ -280,7 +280,7 @@ pub struct FmepReference<'a> {
     pub crank_radius_m: f64,
     /// Connecting-rod length l \[m\].
     pub conrod_length_m: f64,
-    /// Number of cylinders; all are assumed to follow the same pressure curve [-].
+    /// Number of cylinders; all are assumed to follow the same pressure curve \[-\].
     pub n_cylinders: usize,
     /// Total swept volume V_d of the engine \[m³\].
     pub v_d_total_m3: f64,
@@ -291,7 +291,7 @@ pub struct FmepReference<'a> {
 /// Rezeka–Henein (SAE 840179) six-term instantaneous friction model, physics.md §7.1.
 ///
 /// Per cylinder (θ = that cylinder's crank angle from firing TDC, U_p = ω dx/dθ,
-/// W_r = w (p_e + p_g,r) ring load per unit circumference [N/m], p_g,top = p_cyl − p_cc,
+/// W_r = w (p_e + p_g,r) ring load per unit circumference \[N/m\], p_g,top = p_cyl − p_cc,
 /// lower rings `lower_ring_gas_fraction · p_g,top`):
 ///
 /// ```text
@@ -308,8 +308,8 @@ pub struct FmepReference<'a> {
 /// a1, a2, a3, a4, a6 are dimensionless, a5 is in N m, k5 in s/rad. The shapes are the
 /// physics.md reconstruction \[F\]; the constants are meant to be set by
 /// [`Self::calibrate_to_fmep`], as NTUA did. Valve spring force while a valve is open
-/// is modelled as `F_max sin²(π ξ)` over the event (ξ ∈ [0, 1] the event fraction,
-/// `F_max = preload + rate · lift_max`), which is C¹ and zero while closed [F shape].
+/// is modelled as `F_max sin²(π ξ)` over the event (ξ ∈ \[0, 1\] the event fraction,
+/// `F_max = preload + rate · lift_max`), which is C¹ and zero while closed \[F shape\].
 /// The auxiliaries' injection-pump pulses are not modelled.
 ///
 /// Defaults (B = 140 mm engine, \[F\] unless noted): coefficients a1 = 7.5, a2 = 0.133,
@@ -328,31 +328,31 @@ pub struct FmepReference<'a> {
 /// (|sin θ|).
 #[derive(Clone, Debug)]
 pub struct RezekaHenein {
-    /// Term 1 coefficient [-].
+    /// Term 1 coefficient \[-\].
     pub a1: f64,
-    /// Term 2 coefficient (boundary friction coefficient) [-].
+    /// Term 2 coefficient (boundary friction coefficient) \[-\].
     pub a2: f64,
-    /// Term 3 coefficient [-].
+    /// Term 3 coefficient \[-\].
     pub a3: f64,
-    /// Term 4 coefficient (cam/follower friction coefficient) [-].
+    /// Term 4 coefficient (cam/follower friction coefficient) \[-\].
     pub a4: f64,
-    /// Term 5 constant [N m].
+    /// Term 5 constant \[N m\].
     pub a5: f64,
-    /// Term 5 linear speed coefficient [s/rad] (shape, not changed by calibration).
+    /// Term 5 linear speed coefficient \[s/rad\] (shape, not changed by calibration).
     pub k5: f64,
-    /// Term 6 coefficient [-].
+    /// Term 6 coefficient \[-\].
     pub a6: f64,
-    /// Scale of the Stribeck ring friction when that model is selected [-].
+    /// Scale of the Stribeck ring friction when that model is selected \[-\].
     pub a_stribeck: f64,
     /// Cylinder bore B \[m\].
     pub bore_m: f64,
-    /// Number of rings n_r [-] (top ring plus lower rings).
+    /// Number of rings n_r \[-\] (top ring plus lower rings).
     pub n_rings: f64,
     /// Ring face width w \[m\].
     pub ring_width_m: f64,
     /// Ring elastic (tension) pressure p_e \[Pa\].
     pub ring_elastic_pressure_pa: f64,
-    /// Gas pressure behind the lower rings as a fraction of the top ring's [-].
+    /// Gas pressure behind the lower rings as a fraction of the top ring's \[-\].
     pub lower_ring_gas_fraction: f64,
     /// Crankcase pressure p_cc \[Pa\]; gas load uses p_cyl − p_cc (floored at 0).
     pub crankcase_pressure_pa: f64,
@@ -370,13 +370,13 @@ pub struct RezekaHenein {
     pub ring_model: RingFrictionModel,
     /// Target shares for [`Self::calibrate_to_fmep`].
     pub shares: FrictionShares,
-    /// Half-width of the smooth sign of ω [rad/s].
+    /// Half-width of the smooth sign of ω \[rad/s\].
     pub omega_sign_eps: f64,
-    /// Half-width of the smooth |U_p| [m/s].
+    /// Half-width of the smooth |U_p| \[m/s\].
     pub piston_speed_eps: f64,
-    /// Half-width of the smooth |dx/dθ| [m/rad].
+    /// Half-width of the smooth |dx/dθ| \[m/rad\].
     pub dxdtheta_eps: f64,
-    /// Half-width of the smooth |sin θ| [-].
+    /// Half-width of the smooth |sin θ| \[-\].
     pub sin_eps: f64,
 }
 
@@ -434,7 +434,7 @@ fn valve_window<S: Scalar>(theta_deg: S, open_deg: f64, close_deg: f64) -> S {
     s * s
 }
 
-/// Slider-crank `dx/dθ = r [sin θ + λ sin θ cos θ / sqrt(1 − λ² sin² θ)]` [m/rad]
+/// Slider-crank `dx/dθ = r [sin θ + λ sin θ cos θ / sqrt(1 − λ² sin² θ)]` \[m/rad\]
 /// (physics.md §4), used only to build the calibration cycle.
 fn slider_crank_dxdtheta(theta: f64, r: f64, l: f64) -> f64 {
     let lam = r / l;
@@ -443,7 +443,7 @@ fn slider_crank_dxdtheta(theta: f64, r: f64, l: f64) -> f64 {
 }
 
 impl RezekaHenein {
-    /// Ring loads per unit circumference `W_r = w (p_e + p_g,r)` [N/m] of the top ring
+    /// Ring loads per unit circumference `W_r = w (p_e + p_g,r)` \[N/m\] of the top ring
     /// and of each lower ring, for cylinder pressure `p_cyl` [Pa].
     fn ring_loads<S: Scalar>(&self, p_cyl: S) -> (S, S) {
         // Gas pressure can only push the ring outwards: floor the gauge pressure at 0
@@ -454,12 +454,12 @@ impl RezekaHenein {
         (w_top, w_low)
     }
 
-    /// Terms 1–4 of one cylinder, separately [N m], signed to oppose rotation.
+    /// Terms 1–4 of one cylinder, separately \[N m\], signed to oppose rotation.
     ///
     /// Inputs: `theta_cyl` this cylinder's crank angle from firing TDC \[rad\] (any
     /// range; wrapped to the 720° cycle for the valve events), `omega` crank speed
-    /// [rad/s], `p_cyl` cylinder pressure \[Pa\], `dxdtheta` piston dx/dθ [m/rad]
-    /// (physics.md §4), `mu_oil` oil viscosity [Pa s]. Equations in the type docs
+    /// \[rad/s\], `p_cyl` cylinder pressure \[Pa\], `dxdtheta` piston dx/dθ \[m/rad\]
+    /// (physics.md §4), `mu_oil` oil viscosity \[Pa s\]. Equations in the type docs
     /// (Rezeka & Henein SAE 840179; physics.md §7.1).
     pub fn cylinder_terms<S: Scalar>(
         &self,
@@ -523,35 +523,35 @@ impl RezekaHenein {
         CylinderFrictionTerms { ring_hydro, ring_mixed, skirt, valve_train }
     }
 
-    /// Friction torque of one cylinder, terms 1–4 summed [N m] (see the type docs for
+    /// Friction torque of one cylinder, terms 1–4 summed \[N m\] (see the type docs for
     /// the equations, Rezeka & Henein SAE 840179 via physics.md §7.1; module docs for
-    /// the sign). `theta_cyl` [rad from that cylinder's firing TDC], `omega` [rad/s],
-    /// `p_cyl` \[Pa\], `dxdtheta` [m/rad], `mu_oil` [Pa s].
+    /// the sign). `theta_cyl` \[rad from that cylinder's firing TDC\], `omega` \[rad/s\],
+    /// `p_cyl` \[Pa\], `dxdtheta` \[m/rad\], `mu_oil` \[Pa s\].
     pub fn cylinder_torque<S: Scalar>(&self, theta_cyl: S, omega: S, p_cyl: S, dxdtheta: S, mu_oil: f64) -> S {
         self.cylinder_terms(theta_cyl, omega, p_cyl, dxdtheta, mu_oil).total()
     }
 
-    /// Term 5, auxiliaries: `T5 = a5 (1 + k5 |ω|) · sgn_s(ω)` [N m], ω [rad/s] (physics.md
+    /// Term 5, auxiliaries: `T5 = a5 (1 + k5 |ω|) · sgn_s(ω)` \[N m\], ω \[rad/s\] (physics.md
     /// §7.1 term 5, a_5 + b_5 ω with b_5 = a5 k5).
     pub fn auxiliaries_torque<S: Scalar>(&self, omega: S) -> S {
         let abs_w = smooth_abs(omega, self.omega_sign_eps);
         (abs_w * self.k5 + 1.0) * smooth_sign(omega, self.omega_sign_eps) * self.a5
     }
 
-    /// Term 6, crankshaft bearings (Petroff): `T6 = a6 μ ω Σ_b n_b π D³ L/(4c)` [N m];
-    /// ω [rad/s], μ [Pa s] (physics.md §7.1 term 6). Odd in ω, so it needs no sign smoothing.
+    /// Term 6, crankshaft bearings (Petroff): `T6 = a6 μ ω Σ_b n_b π D³ L/(4c)` \[N m\];
+    /// ω \[rad/s\], μ \[Pa s\] (physics.md §7.1 term 6). Odd in ω, so it needs no sign smoothing.
     pub fn bearing_torque<S: Scalar>(&self, omega: S, mu_oil: f64) -> S {
         let g = self.main_bearings.petroff_factor() + self.rod_bearings.petroff_factor();
         omega * (self.a6 * mu_oil.max(0.0) * g)
     }
 
     /// Engine-level friction, terms 5 + 6 [N m]: `a5 (1 + k5|ω|) sgn_s(ω) + a6 μ ω Σ
-    /// π D³L/(4c)` (Rezeka & Henein via physics.md §7.1). ω [rad/s], μ [Pa s].
+    /// π D³L/(4c)` (Rezeka & Henein via physics.md §7.1). ω \[rad/s\], μ \[Pa s\].
     pub fn engine_torque<S: Scalar>(&self, omega: S, mu_oil: f64) -> S {
         self.auxiliaries_torque(omega) + self.bearing_torque(omega, mu_oil)
     }
 
-    /// Cycle-mean friction torque of the whole engine, by term [N m], at the reference
+    /// Cycle-mean friction torque of the whole engine, by term \[N m\], at the reference
     /// point `r` (all cylinders following `r.p_cyl`, constant ω):
     /// `T̄ = n_cyl · (1/n) Σ_i T_cyl(θ_i) + T5 + T6`, rectangle rule on the periodic
     /// samples. `target_fmep_pa` is ignored.
@@ -673,13 +673,13 @@ fn check_reference(r: &FmepReference<'_>, need_target: bool) -> Result<(), Frict
 }
 
 /// Mean friction torque of a 4-stroke engine from its fmep: `T̄ = fmep · V_d / (4π)`
-/// [N m]; fmep \[Pa\], V_d total swept volume \[m³\] (work per cycle fmep·V_d over 4π rad).
+/// \[N m\]; fmep \[Pa\], V_d total swept volume \[m³\] (work per cycle fmep·V_d over 4π rad).
 /// Source: definition of mean effective pressure (Heywood 1988 §2.7).
 pub fn fmep_to_mean_torque<S: Scalar>(fmep_pa: S, v_d_total_m3: f64) -> S {
     fmep_pa * (v_d_total_m3 / CYCLE_RAD)
 }
 
-/// Inverse of [`fmep_to_mean_torque`]: `fmep = 4π T̄ / V_d` \[Pa\]; T̄ [N m], V_d \[m³\]
+/// Inverse of [`fmep_to_mean_torque`]: `fmep = 4π T̄ / V_d` \[Pa\]; T̄ \[N m\], V_d \[m³\]
 /// (definition of mean effective pressure).
 pub fn mean_torque_to_fmep<S: Scalar>(torque_nm: S, v_d_total_m3: f64) -> S {
     torque_nm * (CYCLE_RAD / v_d_total_m3.max(1e-12))
@@ -687,7 +687,7 @@ pub fn mean_torque_to_fmep<S: Scalar>(torque_nm: S, v_d_total_m3: f64) -> S {
 
 /// Transient friction correction (Rakopoulos et al. 1998, eq. 2, per the source
 /// papers; physics.md §7.3 \[F\]): `T_fr,tr = T_fr,st · (1 + c · α/α_max)`,
-/// α = dω/dt [rad/s²].
+/// α = dω/dt \[rad/s²\].
 ///
 /// Defaults: c = 0.4 (source papers), α_max = 50 rad/s² [F: the papers do not define it;
 /// use the largest |α| of the transient], `signed = false` (use |α|, the physics.md safe
@@ -695,13 +695,13 @@ pub fn mean_torque_to_fmep<S: Scalar>(torque_nm: S, v_d_total_m3: f64) -> S {
 /// of the smooth |α|).
 #[derive(Clone, Debug)]
 pub struct TransientFriction {
-    /// Correction constant c [-].
+    /// Correction constant c \[-\].
     pub c: f64,
-    /// Normalising acceleration α_max [rad/s²].
+    /// Normalising acceleration α_max \[rad/s²\].
     pub alpha_max_rad_s2: f64,
     /// Use the signed α (friction falls while decelerating) instead of |α|.
     pub signed: bool,
-    /// Half-width of the smooth |α| [rad/s²].
+    /// Half-width of the smooth |α| \[rad/s²\].
     pub alpha_eps: f64,
 }
 
@@ -712,7 +712,7 @@ impl Default for TransientFriction {
 }
 
 impl TransientFriction {
-    /// Multiplier `1 + c |α|_s/α_max` (or `1 + c α/α_max` if `signed`) [-]; α [rad/s²].
+    /// Multiplier `1 + c |α|_s/α_max` (or `1 + c α/α_max` if `signed`) \[-\]; α \[rad/s²\].
     /// |α| is smoothed (`sqrt(α² + ε²)`); the signed form is softly floored at 0 so
     /// friction can never reverse. Source: Rakopoulos et al. 1998 via physics.md §7.3.
     pub fn factor<S: Scalar>(&self, alpha: S) -> S {
@@ -728,18 +728,18 @@ impl TransientFriction {
 /// Chen & Flynn (1965, SAE 650733) mean fmep correlation, physics.md §7.4 [L form, F
 /// constants]: `fmep [bar] = C + A p_max[bar] + B S̄p + Q S̄p²`.
 ///
-/// Defaults (the "widely used set"): C = 0.137 bar, A = 0.005 [-], B = 0.162 bar s/m,
+/// Defaults (the "widely used set"): C = 0.137 bar, A = 0.005 \[-\], B = 0.162 bar s/m,
 /// Q = 0 bar s²/m². Calibrate C and B for this engine (physics.md notes the set is at
 /// the high end for a 16.6 L engine).
 #[derive(Clone, Debug)]
 pub struct ChenFlynn {
     /// Constant term C \[bar\].
     pub c_bar: f64,
-    /// Peak-pressure coefficient A [-] (bar per bar).
+    /// Peak-pressure coefficient A \[-\] (bar per bar).
     pub a: f64,
-    /// Mean-piston-speed coefficient B [bar s/m].
+    /// Mean-piston-speed coefficient B \[bar s/m\].
     pub b_bar_s_m: f64,
-    /// Quadratic piston-speed coefficient Q [bar s²/m²].
+    /// Quadratic piston-speed coefficient Q \[bar s²/m²\].
     pub q_bar_s2_m2: f64,
 }
 
@@ -751,7 +751,7 @@ impl Default for ChenFlynn {
 
 impl ChenFlynn {
     /// fmep \[Pa\] = 1e5 · (C + A p_max/1e5 + B S̄p + Q S̄p²), p_max the cycle peak
-    /// cylinder pressure \[Pa\], S̄p = 2SN/60 the mean piston speed [m/s]
+    /// cylinder pressure \[Pa\], S̄p = 2SN/60 the mean piston speed \[m/s\]
     /// (Chen & Flynn 1965 via physics.md §7.4).
     pub fn fmep_pa<S: Scalar>(&self, p_max_pa: S, mean_piston_speed: S) -> S {
         let sp = mean_piston_speed;
@@ -760,8 +760,8 @@ impl ChenFlynn {
 
     /// Mean friction torque of a 4-stroke engine [N m]:
     /// `T_fr = fmep · V_d,total/(4π) · sgn_s(ω)`, opposing rotation (module docs);
-    /// p_max \[Pa\], S̄p [m/s], V_d total swept volume \[m³\], ω [rad/s], `omega_eps` the
-    /// smooth-sign half-width [rad/s].
+    /// p_max \[Pa\], S̄p \[m/s\], V_d total swept volume \[m³\], ω \[rad/s\], `omega_eps` the
+    /// smooth-sign half-width \[rad/s\].
     pub fn mean_torque<S: Scalar>(
         &self,
         p_max_pa: S,

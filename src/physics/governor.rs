@@ -13,15 +13,15 @@ use crate::scalar::Scalar;
 /// Governor constants of an engine (built from the model file's `governor` block).
 #[derive(Clone, Debug)]
 pub struct GovernorParams {
-    /// Natural frequency ω_n of the rack dynamics [rad/s].
+    /// Natural frequency ω_n of the rack dynamics \[rad/s\].
     pub omega_n: f64,
-    /// Damping ratio ζ [-].
+    /// Damping ratio ζ \[-\].
     pub zeta: f64,
-    /// Steady rack per rpm of (speed setting − speed) [1/rpm] (the droop gain).
+    /// Steady rack per rpm of (speed setting − speed) \[1/rpm\] (the droop gain).
     pub gain: f64,
-    /// Idle stop [rack fraction].
+    /// Idle stop \[rack fraction\].
     pub rack_min: f64,
-    /// Full-load stop [rack fraction].
+    /// Full-load stop \[rack fraction\].
     pub rack_max: f64,
 }
 
@@ -33,7 +33,7 @@ impl GovernorParams {
     /// y_ss = soft_clamp( K (N_set − N), y_min, y_max )
     /// ```
     ///
-    /// with K = `gain` [1/rpm] (a proportional droop: the rack falls by K per rpm of speed
+    /// with K = `gain` \[1/rpm\] (a proportional droop: the rack falls by K per rpm of speed
     /// rise) and a C¹ clamp whose band is 1 % of the rack fraction on each side.
     pub fn steady_rack<S: Scalar>(&self, rpm: S, setting_rpm: f64) -> S {
         let y = (-rpm + setting_rpm) * self.gain;
@@ -44,7 +44,7 @@ impl GovernorParams {
     /// `ÿ = ω_n² (y_ss − y) − 2 ζ ω_n ẏ` (Watson & Marzouk 1977; physics.md §10.1) plus the
     /// push of the idle and full-load stops ([`rack_stop_accel`]), which the set point y_ss
     /// respects but an overshooting rack would otherwise pass (the speed test reached 103.3 %).
-    /// `rack`, `y_ss` \[fraction\], `rack_rate` [1/s].
+    /// `rack`, `y_ss` \[fraction\], `rack_rate` \[1/s\].
     pub fn rack_accel<S: Scalar>(&self, rack: S, rack_rate: S, y_ss: S) -> S {
         let wn = self.omega_n;
         (y_ss - rack) * (wn * wn) - rack_rate * (2.0 * self.zeta * wn)
@@ -52,7 +52,7 @@ impl GovernorParams {
     }
 }
 
-/// Natural frequency ω_c of the rack's end stops [rad/s] (see [`rack_stop_accel`]).
+/// Natural frequency ω_c of the rack's end stops \[rad/s\] (see [`rack_stop_accel`]).
 /// Why 1000: about 30× the governor's own frequency (20–60 rad/s, physics.md §10.1), so a
 /// rack arriving at 2 travel/s penetrates at most 2/(e ω_c) ≈ 0.07 % of its travel, while the
 /// contact's time scale (1 ms, 6 °CA at 1000 rpm) stays well inside the stability range of the
@@ -80,7 +80,7 @@ pub const RACK_STOP_DAMPING_RAMP: f64 = 1e-4;
 /// where ẏ_in is the rack speed into the stop, ω_c = [`RACK_STOP_OMEGA`] (critically damped)
 /// and δ_r = [`RACK_STOP_DAMPING_RAMP`]; 0 away from the stops. The stop only pushes (the
 /// `max(0, ·)`: a rack leaving it is not held), and the force is continuous in y and ẏ.
-/// `y`, `lo`, `hi` are rack fractions [-], `y_dot` [1/s].
+/// `y`, `lo`, `hi` are rack fractions \[-\], `y_dot` \[1/s\].
 pub fn rack_stop_accel<S: Scalar>(y: S, y_dot: S, lo: f64, hi: f64) -> S {
     let wc = RACK_STOP_OMEGA;
     let push = |delta: S, v_in: S| {

@@ -13,7 +13,7 @@
 use super::{pow_pos, soft_clamp, soft_floor};
 use crate::scalar::{Scalar, smooth_abs, smooth_max};
 
-/// Stefan–Boltzmann constant σ [W/(m² K⁴)].
+/// Stefan–Boltzmann constant σ \[W/(m² K⁴)\].
 pub const STEFAN_BOLTZMANN: f64 = 5.670374419e-8;
 
 /// Temperature floor used inside the property correlations [K]: keeps T^0.7, T^−0.55
@@ -23,7 +23,7 @@ const T_FLOOR_K: f64 = 100.0;
 /// Pressure floor used inside the correlations [Pa].
 const P_FLOOR_PA: f64 = 100.0;
 
-/// Sutherland's law for air: `μ = 1.458e-6 T^1.5 / (T + 110.4)` [Pa s], T \[K\]
+/// Sutherland's law for air: `μ = 1.458e-6 T^1.5 / (T + 110.4)` \[Pa s\], T \[K\]
 /// (Sutherland 1893; constants for air as in White, *Viscous Fluid Flow*; physics.md §6.1).
 pub fn viscosity_sutherland<S: Scalar>(t_k: S) -> S {
     let t = soft_floor(t_k, T_FLOOR_K, 10.0);
@@ -31,7 +31,7 @@ pub fn viscosity_sutherland<S: Scalar>(t_k: S) -> S {
 }
 
 /// Heywood's power law for air and combustion products:
-/// `μ = 3.3e-7 T^0.7 / (1 + 0.027 φ)` [Pa s], T \[K\], φ fuel/air equivalence ratio [-]
+/// `μ = 3.3e-7 T^0.7 / (1 + 0.027 φ)` \[Pa s\], T \[K\], φ fuel/air equivalence ratio \[-\]
 /// (Heywood 1988 §4.8 / App. D; physics.md §6.1). φ is floored at 0.
 pub fn viscosity_heywood<S: Scalar>(t_k: S, phi: S) -> S {
     let t = soft_floor(t_k, T_FLOOR_K, 10.0);
@@ -49,7 +49,7 @@ pub enum GasViscosity {
 }
 
 impl GasViscosity {
-    /// Gas dynamic viscosity μ [Pa s] at T \[K\] and equivalence ratio φ [-], by
+    /// Gas dynamic viscosity μ \[Pa s\] at T \[K\] and equivalence ratio φ \[-\], by
     /// [`viscosity_heywood`] or [`viscosity_sutherland`] (physics.md §6.1).
     pub fn viscosity<S: Scalar>(self, t_k: S, phi: S) -> S {
         match self {
@@ -60,20 +60,20 @@ impl GasViscosity {
 }
 
 /// Convective wall heat flow `Q̇ = h A (T_g − T_w)` \[W\], positive gas → wall;
-/// h [W/(m² K)], A \[m²\], T \[K\] (Newton's law of cooling).
+/// h \[W/(m² K)\], A \[m²\], T \[K\] (Newton's law of cooling).
 pub fn wall_heat_flow<S: Scalar>(h: S, area: S, t_gas: S, t_wall: S) -> S {
     h * area * (t_gas - t_wall)
 }
 
 /// Radiative wall heat flow `Q̇ = c A (T_g⁴ − T_w⁴)` \[W\] (Annand 1963 form);
-/// c [W/(m² K⁴)] (e.g. 0.576 σ = 3.27e-8 for diesel combustion), A \[m²\], T \[K\].
+/// c \[W/(m² K⁴)\] (e.g. 0.576 σ = 3.27e-8 for diesel combustion), A \[m²\], T \[K\].
 pub fn radiation_heat_flow<S: Scalar>(c_rad: S, area: S, t_gas: S, t_wall: S) -> S {
     c_rad * area * (t_gas.powi(4) - t_wall.powi(4))
 }
 
 /// Velocity scale for the prechamber heat transfer: `max(S̄p, |u_th|)`, done as
-/// `smooth_max(S̄p, smooth_abs(u_th, ε), ε)` [m/s] so that it is C∞ through throat flow
-/// reversal (physics.md §6.1, "common practice" \[F\]). `eps` [m/s] (e.g. 0.1).
+/// `smooth_max(S̄p, smooth_abs(u_th, ε), ε)` \[m/s\] so that it is C∞ through throat flow
+/// reversal (physics.md §6.1, "common practice" \[F\]). `eps` \[m/s\] (e.g. 0.1).
 pub fn prechamber_velocity_scale<S: Scalar>(mean_piston_speed: S, u_throat: S, eps: f64) -> S {
     smooth_max(mean_piston_speed, smooth_abs(u_throat, eps), eps)
 }
@@ -94,19 +94,19 @@ pub fn prechamber_velocity_scale<S: Scalar>(mean_piston_speed: S, u_throat: S, e
 /// Pr = 0.7, velocity floor 0.01 m/s (keeps Re > 0 at standstill).
 #[derive(Clone, Debug)]
 pub struct Annand {
-    /// Convective constant a [-].
+    /// Convective constant a \[-\].
     pub a: f64,
-    /// Reynolds exponent b [-].
+    /// Reynolds exponent b \[-\].
     pub b: f64,
-    /// Radiation constant during combustion [W/(m² K⁴)].
+    /// Radiation constant during combustion \[W/(m² K⁴)\].
     pub c_rad_combustion: f64,
-    /// Radiation constant outside combustion [W/(m² K⁴)].
+    /// Radiation constant outside combustion \[W/(m² K⁴)\].
     pub c_rad_other: f64,
-    /// Prandtl number [-].
+    /// Prandtl number \[-\].
     pub prandtl: f64,
     /// Gas-viscosity law.
     pub viscosity: GasViscosity,
-    /// Soft lower bound of the velocity scale [m/s].
+    /// Soft lower bound of the velocity scale \[m/s\].
     pub velocity_floor: f64,
 }
 
@@ -125,11 +125,11 @@ impl Default for Annand {
 }
 
 impl Annand {
-    /// Convective coefficient `h = a (k/L) Re^b` [W/(m² K)] (Annand 1963).
+    /// Convective coefficient `h = a (k/L) Re^b` \[W/(m² K)\] (Annand 1963).
     ///
-    /// `p` \[Pa\], `t_gas` \[K\], `r_gas` specific gas constant [J/(kg K)], `cp` [J/(kg K)],
-    /// `phi` equivalence ratio [-] (only for the Heywood viscosity), `velocity` the
-    /// velocity scale [m/s] (S̄p for the cylinder), `length` the length scale \[m\]
+    /// `p` \[Pa\], `t_gas` \[K\], `r_gas` specific gas constant \[J/(kg K)\], `cp` \[J/(kg K)\],
+    /// `phi` equivalence ratio \[-\] (only for the Heywood viscosity), `velocity` the
+    /// velocity scale \[m/s\] (S̄p for the cylinder), `length` the length scale \[m\]
     /// (bore for the cylinder).
     #[allow(clippy::too_many_arguments)]
     pub fn h<S: Scalar>(&self, p: S, t_gas: S, r_gas: S, cp: S, phi: S, velocity: S, length: f64) -> S {
@@ -145,8 +145,8 @@ impl Annand {
 
     /// Prechamber variant: [`Self::h`] with velocity `max(S̄p, |u_th|)`
     /// ([`prechamber_velocity_scale`], 0.1 m/s smoothing) and length `d_pc`, the
-    /// prechamber equivalent diameter \[m\] (physics.md §6.1 [F: common practice]).
-    /// `u_throat` [m/s] is the throat velocity ṁ_th/(ρ_up C_d A_th) of either sign.
+    /// prechamber equivalent diameter \[m\] (physics.md §6.1 \[F: common practice\]).
+    /// `u_throat` \[m/s\] is the throat velocity ṁ_th/(ρ_up C_d A_th) of either sign.
     #[allow(clippy::too_many_arguments)]
     pub fn h_prechamber<S: Scalar>(
         &self,
@@ -163,8 +163,8 @@ impl Annand {
         self.h(p, t_gas, r_gas, cp, phi, v, d_pc)
     }
 
-    /// Radiation constant `c = c_other + (c_comb − c_other) w` [W/(m² K⁴)] for a
-    /// combustion weight `w` (1 while burning, 0 otherwise; clamped to [0, 1]) [-]: Annand's
+    /// Radiation constant `c = c_other + (c_comb − c_other) w` \[W/(m² K⁴)\] for a
+    /// combustion weight `w` (1 while burning, 0 otherwise; clamped to \[0, 1\]) [-]: Annand's
     /// c during combustion only (physics.md §6.1); the linear blend is the project's, so
     /// the engine may pass a smooth weight (e.g. a smoothstep of the burn rate) to avoid a
     /// jump in the heat flux at start/end of combustion.
@@ -174,7 +174,7 @@ impl Annand {
     }
 
     /// Total Annand wall heat flow `h A (T − T_w) + c(w) A (T⁴ − T_w⁴)` \[W\], positive
-    /// gas → wall; h from [`Self::h`] [W/(m² K)], A \[m²\], T \[K\], w as in
+    /// gas → wall; h from [`Self::h`] \[W/(m² K)\], A \[m²\], T \[K\], w as in
     /// [`Self::radiation_constant`].
     pub fn heat_flow<S: Scalar>(&self, h: S, area: S, t_gas: S, t_wall: S, combustion_weight: S) -> S {
         wall_heat_flow(h, area, t_gas, t_wall)
@@ -210,8 +210,8 @@ pub struct WoschniReference {
 /// in OpenWAM `TCilindro4T.cpp`):
 ///
 /// ```text
-/// h = 3.26 B^−0.2 p[kPa]^0.8 T^−0.55 w^0.8                     [W/(m² K)]
-/// w = C1 S̄p + C2 (V_d T_r / (p_r V_r)) (p − p_mot)             [m/s]
+/// h = 3.26 B^−0.2 p[kPa]^0.8 T^−0.55 w^0.8                     \[W/(m² K)\]
+/// w = C1 S̄p + C2 (V_d T_r / (p_r V_r)) (p − p_mot)             \[m/s\]
 /// p_mot = p_r (V_r/V)^n
 /// ```
 ///
@@ -223,23 +223,23 @@ pub struct WoschniReference {
 /// the motored value, and w is softly floored at 0.1 m/s.
 #[derive(Clone, Debug)]
 pub struct Woschni {
-    /// Leading coefficient [W/(m² K) with p in kPa, B in m].
+    /// Leading coefficient \[W/(m² K) with p in kPa, B in m\].
     pub coeff: f64,
-    /// C1 during gas exchange [-].
+    /// C1 during gas exchange \[-\].
     pub c1_gas_exchange: f64,
-    /// C1 during the closed period [-].
+    /// C1 during the closed period \[-\].
     pub c1_closed: f64,
-    /// Swirl coefficient added to C1 in gas exchange [-].
+    /// Swirl coefficient added to C1 in gas exchange \[-\].
     pub c1_swirl_gas_exchange: f64,
-    /// Swirl coefficient added to C1 in the closed period [-].
+    /// Swirl coefficient added to C1 in the closed period \[-\].
     pub c1_swirl_closed: f64,
-    /// Swirl velocity ratio v_s/S̄p [-].
+    /// Swirl velocity ratio v_s/S̄p \[-\].
     pub swirl_ratio: f64,
-    /// C2 during compression [m/(s K)].
+    /// C2 during compression \[m/(s K)\].
     pub c2_compression: f64,
-    /// C2 during combustion/expansion [m/(s K)].
+    /// C2 during combustion/expansion \[m/(s K)\].
     pub c2_combustion: f64,
-    /// Polytropic index of the motored pressure [-].
+    /// Polytropic index of the motored pressure \[-\].
     pub motored_n: f64,
 }
 
@@ -267,7 +267,7 @@ impl Woschni {
         (v / v_r_m3).powf(-self.motored_n) * p_r_pa
     }
 
-    /// (C1, C2) of a phase [-], [m/(s K)] (Woschni 1967; physics.md §6.2; swirl terms
+    /// (C1, C2) of a phase \[-\], \[m/(s K)\] (Woschni 1967; physics.md §6.2; swirl terms
     /// included).
     pub fn constants(&self, phase: WoschniPhase) -> (f64, f64) {
         match phase {
@@ -281,8 +281,8 @@ impl Woschni {
         }
     }
 
-    /// Characteristic gas velocity `w = C1 S̄p + C2 V_d T_r/(p_r V_r) (p − p_mot)` [m/s]
-    /// (Woschni 1967; physics.md §6.2); p, p_mot \[Pa\], S̄p [m/s], reference state `r` in SI.
+    /// Characteristic gas velocity `w = C1 S̄p + C2 V_d T_r/(p_r V_r) (p − p_mot)` \[m/s\]
+    /// (Woschni 1967; physics.md §6.2); p, p_mot \[Pa\], S̄p \[m/s\], reference state `r` in SI.
     pub fn velocity<S: Scalar>(
         &self,
         phase: WoschniPhase,
@@ -298,7 +298,7 @@ impl Woschni {
         soft_floor(w, 0.1, 0.05)
     }
 
-    /// Heat-transfer coefficient `h = 3.26 B^−0.2 p[kPa]^0.8 T^−0.55 w^0.8` [W/(m² K)]
+    /// Heat-transfer coefficient `h = 3.26 B^−0.2 p[kPa]^0.8 T^−0.55 w^0.8` \[W/(m² K)\]
     /// (Woschni 1967; physics.md §6.2); bore \[m\], p \[Pa\] (converted to kPa), T \[K\], w from
     /// [`Self::velocity`].
     #[allow(clippy::too_many_arguments)]
@@ -319,8 +319,8 @@ impl Woschni {
     }
 
     /// Prechamber variant: the gas velocity is `max(w, |u_th|)` (smooth, 0.1 m/s) with
-    /// w from [`Self::velocity`] and u_th the throat velocity [m/s], and the length is
-    /// the prechamber equivalent diameter `d_pc` \[m\]; otherwise as [`Self::h`] [W/(m² K)].
+    /// w from [`Self::velocity`] and u_th the throat velocity \[m/s\], and the length is
+    /// the prechamber equivalent diameter `d_pc` \[m\]; otherwise as [`Self::h`] \[W/(m² K)\].
     /// This carries over to Woschni the prechamber practice physics.md §6.1 gives for
     /// Annand \[F\]; the project's construction, not a published Woschni variant.
     #[allow(clippy::too_many_arguments)]
@@ -349,20 +349,20 @@ impl Woschni {
 ///
 /// `Default` is a wet cast-iron liner over the full stroke of the reference engine:
 /// A = π B S = 0.0792 m², Δx = 10 mm, k = 50 W/(m K), ρ = 7200 kg/m³, c = 460 J/(kg K),
-/// h_c = 5000 W/(m² K) (physics.md §6.3 table, mid-range [L/F]).
+/// h_c = 5000 W/(m² K) (physics.md §6.3 table, mid-range \[L/F\]).
 #[derive(Clone, Debug)]
 pub struct WallParams {
     /// Surface area A \[m²\].
     pub area_m2: f64,
     /// Wall thickness Δx \[m\].
     pub thickness_m: f64,
-    /// Thermal conductivity k_w [W/(m K)].
+    /// Thermal conductivity k_w \[W/(m K)\].
     pub conductivity_w_m_k: f64,
-    /// Density ρ_w [kg/m³].
+    /// Density ρ_w \[kg/m³\].
     pub density_kg_m3: f64,
-    /// Specific heat c_w [J/(kg K)].
+    /// Specific heat c_w \[J/(kg K)\].
     pub specific_heat_j_kg_k: f64,
-    /// Coolant-side film coefficient h_c [W/(m² K)].
+    /// Coolant-side film coefficient h_c \[W/(m² K)\].
     pub coolant_h_w_m2_k: f64,
 }
 
@@ -406,17 +406,17 @@ impl WallParams {
         }
     }
 
-    /// Conductance of the wall `k A / Δx` [W/K].
+    /// Conductance of the wall `k A / Δx` \[W/K\].
     pub fn conduction_conductance(&self) -> f64 {
         self.conductivity_w_m_k * self.area_m2 / self.thickness_m.max(1e-9)
     }
 
-    /// Conductance of the coolant film `h_c A` [W/K].
+    /// Conductance of the coolant film `h_c A` \[W/K\].
     pub fn coolant_conductance(&self) -> f64 {
         self.coolant_h_w_m2_k * self.area_m2
     }
 
-    /// Heat capacity of each node, `ρ c A Δx / 2` [J/K] (floored at 1e-9).
+    /// Heat capacity of each node, `ρ c A Δx / 2` \[J/K\] (floored at 1e-9).
     pub fn node_capacity(&self) -> f64 {
         (0.5 * self.density_kg_m3 * self.specific_heat_j_kg_k * self.area_m2 * self.thickness_m).max(1e-9)
     }
@@ -454,7 +454,7 @@ impl WallParams {
 /// ```
 ///
 /// `q_gas_w` heat flow from the gas into this surface \[W\] (instantaneous or
-/// cycle-mean), T \[K\]. Returns (dT_wg/dt, dT_wc/dt) [K/s]. At steady state the nodes
+/// cycle-mean), T \[K\]. Returns (dT_wg/dt, dT_wc/dt) \[K/s\]. At steady state the nodes
 /// sit at [`WallParams::steady_temperatures`]. The gas-side node is the surface
 /// temperature to use in `h A (T − T_wg)`.
 pub fn wall_node_rates<S: Scalar>(q_gas_w: S, t_wg: S, t_wc: S, t_cool: f64, wall: &WallParams) -> (S, S) {

@@ -19,13 +19,13 @@ pub struct CrankGeometry {
 /// ([`CrankGeometry::slider`]).
 #[derive(Clone, Copy, Debug)]
 pub struct Slider<S> {
-    /// sin θ [-].
+    /// sin θ \[-\].
     pub sin: S,
     /// Displacement from TDC x \[m\].
     pub x: S,
-    /// dx/dθ [m/rad].
+    /// dx/dθ \[m/rad\].
     pub dx: S,
-    /// d²x/dθ² [m/rad²].
+    /// d²x/dθ² \[m/rad²\].
     pub d2x: S,
 }
 
@@ -52,14 +52,14 @@ impl CrankGeometry {
         let s = theta.sin();
         (-theta.cos() + 1.0) * r + (-(-(s * s) * (lam * lam) + 1.0).sqrt() + 1.0) * self.conrod
     }
-    /// dx/dθ = r sinθ [1 + λ cosθ / sqrt(1 − λ² sin²θ)] [m/rad], θ \[rad\] (physics.md §4).
+    /// dx/dθ = r sinθ \[1 + λ cosθ / sqrt(1 − λ² sin²θ)\] \[m/rad\], θ \[rad\] (physics.md §4).
     pub fn dx_dtheta<S: Scalar>(&self, theta: S) -> S {
         let r = 0.5 * self.stroke;
         let lam = r / self.conrod;
         let (s, c) = theta.sin_cos();
         s * r * (c * lam / (-(s * s) * (lam * lam) + 1.0).sqrt() + 1.0)
     }
-    /// d²x/dθ² = r [cosθ + (λ cos2θ + λ³ sin⁴θ)/(1 − λ² sin²θ)^(3/2)] [m/rad²] (exact),
+    /// d²x/dθ² = r [cosθ + (λ cos2θ + λ³ sin⁴θ)/(1 − λ² sin²θ)^(3/2)] \[m/rad²\] (exact),
     /// θ \[rad\] (physics.md §4).
     pub fn d2x_dtheta2<S: Scalar>(&self, theta: S) -> S {
         let r = 0.5 * self.stroke;
@@ -98,7 +98,7 @@ impl CrankGeometry {
     pub fn volume_at_displacement<S: Scalar>(&self, x: S) -> S {
         x * self.piston_area() + self.v_clearance
     }
-    /// dV/dθ = A_p dx/dθ [m³/rad], θ \[rad\] (physics.md §4).
+    /// dV/dθ = A_p dx/dθ \[m³/rad\], θ \[rad\] (physics.md §4).
     pub fn dv_dtheta<S: Scalar>(&self, theta: S) -> S {
         self.dx_dtheta(theta) * self.piston_area()
     }

@@ -5,11 +5,11 @@
 //! Shigley's *Mechanical Engineering Design* (journal-bearing chapter), converted to SI
 //! and °C in physics.md §8.1 \[V\]. Multigrade constants: Vogel fits made for physics.md
 //! §8.2 through typical commercial KV40/KV100 data and a Walther extrapolation to
-//! 150 °C (about ±15 % uncertainty, low-shear values) [F inputs].
+//! 150 °C (about ±15 % uncertainty, low-shear values) \[F inputs\].
 
 use crate::scalar::{Scalar, c};
 
-/// Lowest oil temperature accepted by the Vogel evaluation [°C]. Below about −40 °C the
+/// Lowest oil temperature accepted by the Vogel evaluation \[°C\]. Below about −40 °C the
 /// fits are far outside their data, and as `T_C → −C3` the exponent diverges; clamping
 /// keeps μ finite for every finite input.
 const T_MIN_C: f64 = -40.0;
@@ -41,11 +41,11 @@ pub enum OilGrade {
 /// Vogel constants `μ = c1 exp(c2/(T_C + c3))`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct VogelConstants {
-    /// Pre-exponential factor C1 [Pa s].
+    /// Pre-exponential factor C1 \[Pa s\].
     pub c1_pa_s: f64,
-    /// Temperature coefficient C2 [°C].
+    /// Temperature coefficient C2 \[°C\].
     pub c2_c: f64,
-    /// Temperature offset C3 [°C].
+    /// Temperature offset C3 \[°C\].
     pub c3_c: f64,
 }
 
@@ -114,7 +114,7 @@ impl OilGrade {
 }
 
 impl VogelConstants {
-    /// Vogel viscosity `μ = C1 exp(C2/(T_C + C3))` [Pa s] at oil temperature
+    /// Vogel viscosity `μ = C1 exp(C2/(T_C + C3))` \[Pa s\] at oil temperature
     /// `t_oil_k` \[K\] (converted to °C, clamped below at −40 °C so μ stays finite).
     /// Generic so an oil-temperature state can be differentiated.
     /// Source: Vogel equation, constants per physics.md §8.
@@ -127,7 +127,7 @@ impl VogelConstants {
     }
 }
 
-/// Dynamic viscosity μ [Pa s] of `grade` at oil temperature `t_oil_k` \[K\]:
+/// Dynamic viscosity μ \[Pa s\] of `grade` at oil temperature `t_oil_k` \[K\]:
 /// `μ = C1 exp(C2/(T_C + C3))`, T_C = T − 273.15 °C (Vogel; Seireg & Dandage 1982
 /// constants for monogrades, physics.md §8.2 fits for multigrades). Temperatures below
 /// −40 °C are clamped to −40 °C.

@@ -10,7 +10,7 @@ pub struct Donor<S> {
     pub p: S,
     /// Temperature \[K\].
     pub t: S,
-    /// Gas constant [J/kg/K].
+    /// Gas constant \[J/kg/K\].
     pub r: S,
     /// Ratio of specific heats.
     pub gamma: S,

@@ -6,7 +6,7 @@
 use super::{soft_ceil, soft_floor};
 use crate::scalar::Scalar;
 
-/// Exponential smoke correlation `BSN = s1 exp(−s2 AFR)`, clamped to [0, bsn_max].
+/// Exponential smoke correlation `BSN = s1 exp(−s2 AFR)`, clamped to \[0, bsn_max\].
 ///
 /// **Calibration constants** \[F\]: no NTUA correlation was found; the defaults s1 = 50,
 /// s2 = 0.16 are physics.md's suggested start (BSN ≈ 4.5 at AFR 15, 3.3 at 17, 1.5 at 22,
@@ -16,7 +16,7 @@ use crate::scalar::Scalar;
 pub struct SmokeParams {
     /// Prefactor s1 \[BSN\].
     pub s1: f64,
-    /// Exponent s2 [-] (per unit AFR).
+    /// Exponent s2 \[-\] (per unit AFR).
     pub s2: f64,
     /// Upper limit of the scale \[BSN\].
     pub bsn_max: f64,
@@ -31,8 +31,8 @@ impl Default for SmokeParams {
 }
 
 impl SmokeParams {
-    /// Bosch smoke number `BSN = clamp(s1 exp(−s2 AFR), 0, bsn_max)` [-], AFR the
-    /// cycle-mean trapped air/fuel mass ratio [-] (physics.md §11 \[F\]). AFR is floored at
+    /// Bosch smoke number `BSN = clamp(s1 exp(−s2 AFR), 0, bsn_max)` \[-\], AFR the
+    /// cycle-mean trapped air/fuel mass ratio \[-\] (physics.md §11 \[F\]). AFR is floored at
     /// 0 before the exponential, so any finite input gives a finite result.
     pub fn bsn<S: Scalar>(&self, afr: S) -> S {
         let afr = soft_floor(afr, 0.0, 0.0);
@@ -49,7 +49,7 @@ pub fn bosch_smoke_number<S: Scalar>(afr: S, params: &SmokeParams) -> S {
 }
 
 /// AVL 415 soot concentration `C [mg/m³] = (4.95/0.405) FSN exp(0.38 FSN)`, returned in
-/// kg/m³ (physics.md §11 \[L\]); FSN [-] ≈ BSN for FSN < ~8. FSN is floored at 0.
+/// kg/m³ (physics.md §11 \[L\]); FSN \[-\] ≈ BSN for FSN < ~8. FSN is floored at 0.
 pub fn soot_concentration_kg_m3<S: Scalar>(fsn: S) -> S {
     let f = soft_floor(fsn, 0.0, 0.0);
     f * (f * 0.38).exp() * (4.95 / 0.405 * 1e-6)

@@ -13,14 +13,14 @@ pub struct ValveGeometry {
     pub cd: f64,
     /// Number of valves of this kind per cylinder.
     pub count: usize,
-    /// Open period [rad of crank angle].
+    /// Open period \[rad of crank angle\].
     pub duration: f64,
 }
 
 impl ValveGeometry {
-    /// Harmonic lift L(ξ) = L_max sin²(πξ), ξ = (θ − θ_open)/duration ∈ [0, 1], zero outside \[m\].
+    /// Harmonic lift L(ξ) = L_max sin²(πξ), ξ = (θ − θ_open)/duration ∈ \[0, 1\], zero outside \[m\].
     /// Zero slope at opening and closing (no cam data exist for the MWM; physics.md §3.2).
-    /// `since_open` θ − θ_open [rad of crank angle].
+    /// `since_open` θ − θ_open \[rad of crank angle\].
     pub fn lift<S: Scalar>(&self, since_open: S) -> S {
         let xi = since_open / self.duration;
         if xi.re() <= 0.0 || xi.re() >= 1.0 {

@@ -17,17 +17,17 @@ use std::path::Path;
 #[derive(Clone, Copy, Debug, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Quantity {
-    /// Net brake torque [N m].
+    /// Net brake torque \[N m\].
     TorqueNm,
     /// Brake power \[kW\].
     PowerKw,
-    /// Brake specific fuel consumption [g/kWh].
+    /// Brake specific fuel consumption \[g/kWh\].
     BsfcGKwh,
     /// Boost pressure, absolute \[bar\].
     BoostBar,
     /// Turbocharger speed \[krpm\].
     TcSpeedKrpm,
-    /// Engine fuel flow [kg/h] (bsfc × power).
+    /// Engine fuel flow \[kg/h\] (bsfc × power).
     FuelKgH,
     /// Largest main-chamber pressure of the cycle \[bar\].
     PmaxBar,
@@ -55,7 +55,7 @@ pub struct Target {
     pub name: &'static str,
     /// Operating point: speed \[rpm\].
     pub speed_rpm: f64,
-    /// Operating point: load [% of the full-load torque curve]; above 100 means the rack
+    /// Operating point: load \[% of the full-load torque curve\]; above 100 means the rack
     /// is at its stop (the engine gives what full fuelling gives).
     pub load_pct: f64,
     /// Quantity compared.
@@ -178,7 +178,7 @@ pub struct Param {
     set: fn(&mut ModelConfig, f64),
 }
 
-/// Full-rack delivery of the pump at `n_rpm` [mg/stroke] (linear in speed between the
+/// Full-rack delivery of the pump at `n_rpm` \[mg/stroke\] (linear in speed between the
 /// map's columns, on the last rack row).
 fn full_rack_fuel_at(m: &ModelConfig, n_rpm: f64) -> f64 {
     let p = &m.pump;
@@ -204,7 +204,7 @@ fn set_full_rack_fuel_mg(m: &mut ModelConfig, v: f64) {
     }
 }
 
-/// Full-rack delivery at 1500 rpm over that at 1250 rpm [-].
+/// Full-rack delivery at 1500 rpm over that at 1250 rpm \[-\].
 fn pump_speed_ratio(m: &ModelConfig) -> f64 {
     full_rack_fuel_at(m, 1500.0) / full_rack_fuel_at(m, 1250.0)
 }
@@ -473,7 +473,7 @@ const BRAKE_TAU_GRID_S: [f64; 7] = [1.0, 1.5, 2.0, 2.5, 3.0, 3.5, 4.0];
 pub struct DynamicsRun {
     /// Brake fill time constant \[s\].
     pub brake_fill_time_constant_s: f64,
-    /// Governor gain [% rack per rpm].
+    /// Governor gain \[% rack per rpm\].
     pub governor_gain_pct_per_rpm: f64,
     /// Boost response delay \[cycles\] (10 % of the boost change).
     pub boost_delay_cycles: f64,

@@ -50,9 +50,9 @@ pub struct Simulation {
     pub engine: Engine,
     /// Ambient, coolant and oil.
     pub env: Environment,
-    /// Initial speed [rad/s].
+    /// Initial speed \[rad/s\].
     pub omega0: f64,
-    /// Initial load [fraction of full-load torque].
+    /// Initial load \[fraction of full-load torque\].
     pub load0: f64,
     /// Transient duration \[s\].
     pub duration: f64,
@@ -116,7 +116,7 @@ impl Simulation {
         })
     }
 
-    /// Rack fraction that delivers `fuel` [kg/stroke] at speed ω (bisection on the pump map).
+    /// Rack fraction that delivers `fuel` \[kg/stroke\] at speed ω (bisection on the pump map).
     pub fn rack_for_fuel(&self, fuel: f64, omega: f64) -> f64 {
         let (mut lo, mut hi) = (0.0, 1.0);
         for _ in 0..60 {

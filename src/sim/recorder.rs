@@ -17,9 +17,9 @@ pub struct CycleRecord {
     pub t_s: f64,
     /// Mean speed over the cycle \[rpm\].
     pub speed_rpm: f64,
-    /// Rack at the end of the cycle [%].
+    /// Rack at the end of the cycle \[%\].
     pub rack_pct: f64,
-    /// Mean intake-manifold (boost) pressure [bar abs].
+    /// Mean intake-manifold (boost) pressure \[bar abs\].
     pub boost_bar: f64,
     /// Mean turbocharger speed \[rpm\].
     pub tc_speed_rpm: f64,
@@ -27,9 +27,9 @@ pub struct CycleRecord {
     pub imep_bar: f64,
     /// Brake mean effective pressure \[bar\].
     pub bmep_bar: f64,
-    /// Mean brake torque [N m].
+    /// Mean brake torque \[N m\].
     pub brake_torque_nm: f64,
-    /// Trapped air-fuel ratio of the cycle (air at IVC / fuel injected) [-].
+    /// Trapped air-fuel ratio of the cycle (air at IVC / fuel injected) \[-\].
     pub afr: f64,
     /// Bosch smoke number from the AFR.
     pub smoke_bsn: f64,
@@ -39,15 +39,15 @@ pub struct CycleRecord {
     pub pmax_bar: Vec<f64>,
     /// Peak prechamber pressure per cylinder \[bar\] (IDI).
     pub pmax_pre_bar: Vec<f64>,
-    /// Energy residual of the cycle relative to the fuel energy burned in it [-].
+    /// Energy residual of the cycle relative to the fuel energy burned in it \[-\].
     pub energy_rel_error: f64,
-    /// Mean friction torque [N m].
+    /// Mean friction torque \[N m\].
     pub friction_torque_nm: f64,
     /// Mean compressor corrected mass flow ṁ √(T01/T_ref)/(p01/p_ref) [kg/s]: the map's
     /// abscissa, so the cycle can be placed on the compressor map. ṁ is the mass the
     /// compressor delivered in the cycle over the cycle's duration (from `acc.mass_in`).
     pub compressor_flow_kg_s: f64,
-    /// Mean compressor total pressure ratio p_hot-side/p01 [-] (the plenum ratio, not the
+    /// Mean compressor total pressure ratio p_hot-side/p01 \[-\] (the plenum ratio, not the
     /// ratio at which the transient-compressor mechanism reads the map).
     pub compressor_pr: f64,
 }
@@ -57,11 +57,11 @@ pub struct CycleRecord {
 pub struct TraceRow {
     /// Time from the start of the transient \[s\].
     pub t_s: f64,
-    /// Crank angle [°], unwrapped, 0 at cylinder 1 firing TDC of the first cycle.
+    /// Crank angle \[°\], unwrapped, 0 at cylinder 1 firing TDC of the first cycle.
     pub crank_deg: f64,
     /// Speed \[rpm\].
     pub speed_rpm: f64,
-    /// Rack [%].
+    /// Rack \[%\].
     pub rack_pct: f64,
     /// Boost \[bar\].
     pub boost_bar: f64,
@@ -77,7 +77,7 @@ pub struct TraceRow {
     pub p_pre_bar: Vec<f64>,
 }
 
-/// Linear invariants: total mass and total energy of the gas-side system [kg, J].
+/// Linear invariants: total mass and total energy of the gas-side system \[kg, J\].
 pub fn invariants(e: &Engine, y: &[f64]) -> (f64, f64) {
     let l = &e.layout;
     let mut m = 0.0;
@@ -107,7 +107,7 @@ pub fn invariants(e: &Engine, y: &[f64]) -> (f64, f64) {
     (mass, energy)
 }
 
-/// Factor from compressor mass flow to corrected flow, √(T01/T_ref)/(p01/p_ref) [-], at the
+/// Factor from compressor mass flow to corrected flow, √(T01/T_ref)/(p01/p_ref) \[-\], at the
 /// filter outlet state (the map's inlet).
 fn flow_correction(e: &Engine, env: &Environment) -> f64 {
     let p1 = e.compressor_inlet_pressure(env);
@@ -124,7 +124,7 @@ pub struct Recorder {
     pub boundary_y: Vec<f64>,
     /// Time at the last boundary \[s\].
     pub boundary_t: f64,
-    /// Next 1 °CA grid angle [°].
+    /// Next 1 °CA grid angle \[°\].
     next_grid_deg: f64,
     pmax: Vec<f64>,
     pmax_pre: Vec<f64>,

@@ -25,13 +25,13 @@ pub struct SteadyReport {
     pub last_change: f64,
     /// Tolerance asked for.
     pub tolerance: f64,
-    /// Rack at the steady point [%].
+    /// Rack at the steady point \[%\].
     pub rack_pct: f64,
     /// Speed \[rpm\].
     pub speed_rpm: f64,
-    /// Brake torque demanded [N m].
+    /// Brake torque demanded \[N m\].
     pub torque_nm: f64,
-    /// Net (indicated − friction) torque reached [N m].
+    /// Net (indicated − friction) torque reached \[N m\].
     pub net_torque_nm: f64,
     /// Whether the rack sat at a stop, so the demanded torque could not be met.
     pub rack_limited: bool,
@@ -41,7 +41,7 @@ pub struct SteadyReport {
     pub tc_speed_rpm: f64,
     /// Mean peak pressure over the cylinders \[bar\].
     pub pmax_bar: f64,
-    /// Brake specific fuel consumption [g/kWh].
+    /// Brake specific fuel consumption \[g/kWh\].
     pub bsfc_g_kwh: f64,
     /// Brake power \[kW\].
     pub power_kw: f64,
@@ -70,7 +70,7 @@ pub struct EventRecord {
     pub cylinder: usize,
     /// Kind.
     pub kind: EventKind,
-    /// Angle a crank-angle event was scheduled for [rad, unwrapped]; None for ignition,
+    /// Angle a crank-angle event was scheduled for \[rad, unwrapped\]; None for ignition,
     /// which the delay integral decides.
     pub scheduled: Option<f64>,
     /// Angle at which the solver located it \[rad\].

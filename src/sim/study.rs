@@ -14,7 +14,7 @@ pub struct StudyCase {
     pub method: Method,
     /// Relative tolerance (adaptive methods).
     pub rtol: f64,
-    /// Crank-angle step [°] (fixed-step scheme).
+    /// Crank-angle step \[°\] (fixed-step scheme).
     pub step_deg: f64,
 }
 
@@ -65,7 +65,7 @@ pub struct ChannelErrors {
     /// Cylinder pressure at every °CA (needs traces) \[bar\].
     pub p_cyl_bar: f64,
     /// Event angles: largest difference of the located angle of the same event (cylinder, kind
-    /// and occurrence) [°CA].
+    /// and occurrence) \[°CA\].
     pub event_deg: f64,
     /// Cycles compared (fewer than the reference means the run failed or was cut).
     pub cycles: usize,
@@ -317,7 +317,7 @@ pub fn proportionality(rows: &[StudyRow], method: Method, floor: f64) -> Option<
 
 /// Tolerances of the tolerance study (adaptive methods).
 pub const STUDY_RTOLS: [f64; 7] = [1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9];
-/// Steps of the fixed-step scheme [°CA].
+/// Steps of the fixed-step scheme \[°CA\].
 pub const STUDY_STEPS_DEG: [f64; 7] = [2.0, 1.0, 0.5, 0.2, 0.1, 0.05, 0.02];
 /// Tolerance of the study's reference run (BDF).
 pub const REFERENCE_RTOL: f64 = 1e-10;

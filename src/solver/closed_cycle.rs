@@ -10,7 +10,7 @@ use crate::physics::kinematics::CrankGeometry;
 use crate::thermo::GasModel;
 use diffsol::{MatrixCommon, NalgebraLU, NalgebraMat, OdeBuilder, OdeSolverMethod};
 
-/// Inputs of one closed-cycle case [SI except where named].
+/// Inputs of one closed-cycle case \[SI except where named\].
 #[derive(Clone, Debug)]
 pub struct ClosedCycleCase {
     /// Bore \[m\].
@@ -25,13 +25,13 @@ pub struct ClosedCycleCase {
     pub p_ivc: f64,
     /// Temperature at IVC \[K\].
     pub t_ivc: f64,
-    /// IVC [° ATDC].
+    /// IVC \[° ATDC\].
     pub ivc_deg: f64,
     /// Total heat added \[J\] (0: motored).
     pub q_total: f64,
-    /// Start of heat addition [° ATDC].
+    /// Start of heat addition \[° ATDC\].
     pub soc_deg: f64,
-    /// Duration [°].
+    /// Duration \[°\].
     pub duration_deg: f64,
     /// Wiebe efficiency parameter a.
     pub wiebe_a: f64,
@@ -40,7 +40,7 @@ pub struct ClosedCycleCase {
 }
 
 /// Wiebe heat-release rate dQ/dθ [J/rad]: Q_tot · a (m+1)/Δθ · ξ^m exp(−a ξ^(m+1)),
-/// ξ = (θ − θ_0)/Δθ ∈ [0, 1] (Heywood 1988 eq. 9.23).
+/// ξ = (θ − θ_0)/Δθ ∈ \[0, 1\] (Heywood 1988 eq. 9.23).
 pub fn wiebe_rate(case: &ClosedCycleCase, theta: f64) -> f64 {
     let dth = case.duration_deg.to_radians();
     let xi = (theta - case.soc_deg.to_radians()) / dth;
@@ -51,7 +51,7 @@ pub fn wiebe_rate(case: &ClosedCycleCase, theta: f64) -> f64 {
     case.q_total * a * (m + 1.0) / dth * xi.powf(m) * (-a * xi.powf(m + 1.0)).exp()
 }
 
-/// Solve the case and return (p \[Pa\], T \[K\]) at each output angle [° ATDC], increasing and
+/// Solve the case and return (p \[Pa\], T \[K\]) at each output angle \[° ATDC\], increasing and
 /// after IVC. Heat release is stopped at exactly SOC and its end so its kinks are steps
 /// boundaries (`solve_dense` restarts nowhere; the rate is continuous there for m > 0).
 pub fn solve_closed_cycle(case: &ClosedCycleCase, out_deg: &[f64], rtol: f64) -> Result<Vec<(f64, f64)>, String> {

@@ -183,7 +183,7 @@ pub struct SolverOptions {
     pub rtol: f64,
     /// Absolute tolerance as a fraction of each state's nominal magnitude.
     pub atol: f64,
-    /// Crank-angle step of the fixed-step scheme [°].
+    /// Crank-angle step of the fixed-step scheme \[°\].
     pub step_deg: f64,
 }
 
@@ -248,7 +248,7 @@ impl SolverStats {
 
 /// What the drive loop asks of the simulation.
 pub trait Driver {
-    /// An accepted step from `t0` to `t1`; `interp(t)` gives y(t) for t in [t0, t1].
+    /// An accepted step from `t0` to `t1`; `interp(t)` gives y(t) for t in \[t0, t1\].
     fn observe(&mut self, t0: f64, t1: f64, interp: &mut dyn FnMut(f64) -> Vec<f64>) -> Result<(), SimError>;
     /// The event root fired at `t`; `y` is the state there and may be changed.
     fn on_event(&mut self, t: f64, y: &mut [f64]) -> Result<(), SimError>;

@@ -28,7 +28,7 @@ pub const PROBE_POINTS: usize = 8;
 const OFFSET: [f64; 2] = [0.05, 1.5];
 
 /// Deterministic perturbations of `y`: `y_i (1 + 0.3 u) + c |nominal_i| w` with u uniform
-/// in [−1, 1], w in [0, 1] and c = 0.05 or 1.5 (`OFFSET`, alternately); seeded, so the
+/// in \[−1, 1\], w in \[0, 1\] and c = 0.05 or 1.5 (`OFFSET`, alternately); seeded, so the
 /// pattern is the same on every machine. Masses
 /// scaled independently by up to ±30 % move each volume's pressure by as much, so across the
 /// probes every orifice flows both ways, choked and not; the positive offset switches on

@@ -20,11 +20,11 @@ use crate::scalar::{Dual64, Scalar, c, is_real, smoothstep};
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct CompressorMapPoint {
-    /// Corrected mass flow ṁ √(T01/T_ref)/(p01/p_ref) [kg/s].
+    /// Corrected mass flow ṁ √(T01/T_ref)/(p01/p_ref) \[kg/s\].
     pub mdot_corr_kg_s: f64,
-    /// Total-to-total pressure ratio p02/p01 [-].
+    /// Total-to-total pressure ratio p02/p01 \[-\].
     pub pr: f64,
-    /// Total-to-total isentropic efficiency [-].
+    /// Total-to-total isentropic efficiency \[-\].
     pub eta: f64,
 }
 
@@ -184,19 +184,19 @@ impl CompressorMap {
 // Compressor model
 // ---------------------------------------------------------------------------------------
 
-/// One prepared speed line: similarity-normalised quantities as PCHIPs in β ∈ [0, 1].
+/// One prepared speed line: similarity-normalised quantities as PCHIPs in β ∈ \[0, 1\].
 #[derive(Debug, Clone)]
 pub(super) struct CompLine {
-    /// ṁ_corr/ν [kg/s].
+    /// ṁ_corr/ν \[kg/s\].
     pub(super) q_flow: Pchip,
-    /// h/ν², h = PR^((γ−1)/γ) − 1 with γ = [`GAMMA_MAP`] [-].
+    /// h/ν², h = PR^((γ−1)/γ) − 1 with γ = [`GAMMA_MAP`] \[-\].
     pub(super) q_head: Pchip,
-    /// η [-].
+    /// η \[-\].
     pub(super) eta: Pchip,
 }
 
 impl CompLine {
-    /// [ṁ/ν, h/ν², η] at `on`. The three PCHIPs share the β nodes of the line, so one
+    /// \[ṁ/ν, h/ν², η\] at `on`. The three PCHIPs share the β nodes of the line, so one
     /// interval look-up and one Hermite basis serve all three.
     pub(super) fn eval_all<S: Scalar>(&self, on: On<S>) -> [S; 3] {
         match on {
@@ -245,18 +245,18 @@ pub(super) enum On<S> {
 /// Result of a compressor map look-up (map scale applied).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CompressorPoint<S> {
-    /// Corrected mass flow [kg/s] (negative: back-flow left of the shut-off PR).
+    /// Corrected mass flow \[kg/s\] (negative: back-flow left of the shut-off PR).
     pub mdot_corr: S,
-    /// Isentropic efficiency [-].
+    /// Isentropic efficiency \[-\].
     pub eta: S,
 }
 
 /// Compressor state in physical (uncorrected) quantities.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CompressorState<S> {
-    /// Actual mass flow [kg/s].
+    /// Actual mass flow \[kg/s\].
     pub mdot: S,
-    /// Isentropic efficiency [-].
+    /// Isentropic efficiency \[-\].
     pub eta: S,
     /// Outlet total temperature \[K\].
     pub t02: S,
@@ -278,7 +278,7 @@ pub struct Compressor {
     n_max_rpm: f64,
     t_ref: f64,
     p_ref: f64,
-    /// η at N = 0: mean of the lowest line's tabulated efficiencies [-].
+    /// η at N = 0: mean of the lowest line's tabulated efficiencies \[-\].
     pub(super) eta_zero_speed: f64,
 }
 
@@ -295,7 +295,7 @@ fn pr_from_head<S: Scalar>(h: S) -> S {
 impl Compressor {
     /// Prepares a validated map for evaluation with calibration multipliers `scale`.
     ///
-    /// Each speed line is re-parameterised by β ∈ [0, 1] = normalised cumulative chord
+    /// Each speed line is re-parameterised by β ∈ \[0, 1\] = normalised cumulative chord
     /// length in (ṁ/Δṁ_line, h/Δh_line) from surge (β = 0) to choke (β = 1); ṁ/ν, h/ν²
     /// and η become PCHIPs in β through the tabulated points (so the tabulated points are
     /// reproduced exactly). Errors: the map's or the scale's validation problems.
@@ -340,7 +340,7 @@ impl Compressor {
     }
 
     /// [`Self::line_head`] at ν and β = m / [`HEAD_GRID`], from the lines' heads tabulated
-    /// there (the same values and operations, so the same result to the bit) [-]. `i` is
+    /// there (the same values and operations, so the same result to the bit) \[-\]. `i` is
     /// `locate(&self.nu, ν)`, found once per inversion.
     pub(super) fn line_head_on_grid(&self, nu: f64, i: usize, m: usize) -> f64 {
         self.head_across_lines(nu, || i, |k| self.head_grid[k][m])
@@ -383,19 +383,19 @@ impl Compressor {
         self.p_ref
     }
 
-    /// Corrected speed `N_corr = N / sqrt(T01/T_ref)` \[rpm\] from the shaft speed ω [rad/s]
+    /// Corrected speed `N_corr = N / sqrt(T01/T_ref)` \[rpm\] from the shaft speed ω \[rad/s\]
     /// and the inlet total temperature T01 \[K\] (physics.md §9.1).
     pub fn corrected_speed_rpm<S: Scalar>(&self, omega_rad_s: S, t01: S) -> S {
         omega_rad_s / RPM_TO_RAD_S / (floor_re(t01, T_FLOOR_K) / self.t_ref).sqrt()
     }
 
-    /// Actual mass flow `ṁ = ṁ_corr (p01/p_ref) / sqrt(T01/T_ref)` [kg/s] from the corrected
-    /// flow [kg/s], p01 \[Pa\], T01 \[K\] (physics.md §9.1).
+    /// Actual mass flow `ṁ = ṁ_corr (p01/p_ref) / sqrt(T01/T_ref)` \[kg/s\] from the corrected
+    /// flow \[kg/s\], p01 \[Pa\], T01 \[K\] (physics.md §9.1).
     pub fn actual_mass_flow<S: Scalar>(&self, mdot_corr: S, p01: S, t01: S) -> S {
         mdot_corr * (p01 / self.p_ref) / (floor_re(t01, T_FLOOR_K) / self.t_ref).sqrt()
     }
 
-    /// [ṁ/ν, h/ν², η] interpolated across speed lines (PCHIP in ν), ν in the map range.
+    /// \[ṁ/ν, h/ν², η\] interpolated across speed lines (PCHIP in ν), ν in the map range.
     /// Each of the (up to four) lines the PCHIP needs is read once for all three.
     fn q_interp_all<S: Scalar>(&self, nu: S, on: On<S>) -> [S; 3] {
         let i = locate(&self.nu, nu.re());
@@ -534,7 +534,7 @@ impl Compressor {
         last
     }
 
-    /// Where (`n_corr_rpm` \[rpm\], `pr` [-]) lies on the map, without inverting it:
+    /// Where (`n_corr_rpm` \[rpm\], `pr` \[-\]) lies on the map, without inverting it:
     /// ν = N/N_max, PR_map, PR_surge(ν), PR_choke(ν), the pressure ratios on the map's axis
     /// (unscaled; see [`Compressor::compressor_point`]), and the line heads at surge and
     /// choke; N < 0 taken as 0. Counts in `counter`
@@ -559,7 +559,7 @@ impl Compressor {
         MapPosition { nu, pr_map, pr_s, pr_c, h_s: h_s.re(), h_c: h_c.re() }
     }
 
-    /// Count in `counter` the ways the point (`n_corr_rpm` \[rpm\], `pr` [-]) lies outside
+    /// Count in `counter` the ways the point (`n_corr_rpm` \[rpm\], `pr` \[-\]) lies outside
     /// the map, as [`Compressor::compressor_point`] would, without inverting the map for the
     /// flow.
     pub fn count_extrapolation(&self, n_corr_rpm: f64, pr: f64, counter: &ExtrapCounter) {
@@ -567,7 +567,7 @@ impl Compressor {
     }
 
     /// Compressor map look-up: corrected mass flow and isentropic efficiency at corrected
-    /// speed `n_corr_rpm` \[rpm\] and total-to-total pressure ratio `pr` = p02/p01 [-].
+    /// speed `n_corr_rpm` \[rpm\] and total-to-total pressure ratio `pr` = p02/p01 \[-\].
     ///
     /// Inside the map: PR(β; N) = PR is inverted for β in the line head h(β; N) = h(PR)
     /// (f64 safeguarded Newton, then one Newton step in `S` so the dual parts carry the
@@ -619,7 +619,7 @@ impl Compressor {
     }
 
     /// Surge and choke ends of the (possibly extrapolated) speed line at `n_corr_rpm`:
-    /// `((ṁ_corr_surge, PR_surge), (ṁ_corr_choke, PR_choke))` [kg/s, -], scale applied.
+    /// `((ṁ_corr_surge, PR_surge), (ṁ_corr_choke, PR_choke))` \[kg/s, -\], scale applied.
     /// Not counted as extrapolation.
     pub fn line_ends(&self, n_corr_rpm: f64) -> ((f64, f64), (f64, f64)) {
         let nu = n_corr_rpm.max(0.0) / self.n_max_rpm;
@@ -629,8 +629,8 @@ impl Compressor {
         ((ms * self.scale.flow, sp(ps)), (mc * self.scale.flow, sp(pc)))
     }
 
-    /// Compressor operating point in physical quantities from shaft speed ω [rad/s], inlet
-    /// total state p01 \[Pa\], T01 \[K\], outlet pressure p02 \[Pa\], cp [J/(kg K)] and γ [-]:
+    /// Compressor operating point in physical quantities from shaft speed ω \[rad/s\], inlet
+    /// total state p01 \[Pa\], T01 \[K\], outlet pressure p02 \[Pa\], cp \[J/(kg K)\] and γ [-]:
     /// corrected speed → [`Compressor::compressor_point`] → actual flow
     /// ([`Compressor::actual_mass_flow`]), T02 ([`compressor_outlet_temperature`]) and
     /// power ([`compressor_power`]; for ṁ < 0 the power is ṁ cp (T02 − T01) as well,
@@ -683,7 +683,7 @@ fn beta_coordinates(m: &[f64], h: &[f64]) -> Vec<f64> {
 /// `T02 = T01 [1 + (PR^((γ−1)/γ) − 1)/η]` for PR ≥ 1.
 /// For PR < 1 (beyond choke the wheel expands the gas) the expansion form
 /// `T02 = T01 [1 + η (PR^((γ−1)/γ) − 1)]` is used, so T02 stays in (T01(1 − η), T01]
-/// (continuous at PR = 1). T01 \[K\], PR [-], η [-] (floored at [`ETA_C_MIN`]), γ [-].
+/// (continuous at PR = 1). T01 \[K\], PR \[-\], η \[-\] (floored at [`ETA_C_MIN`]), γ \[-\].
 pub fn compressor_outlet_temperature<S: Scalar>(t01: S, pr: S, eta: S, gamma: S) -> S {
     let eta = floor_re(eta, ETA_C_MIN);
     let gamma = floor_re(gamma, 1.0 + 1e-6);
@@ -694,7 +694,7 @@ pub fn compressor_outlet_temperature<S: Scalar>(t01: S, pr: S, eta: S, gamma: S)
 }
 
 /// Compressor power absorbed from the shaft \[W\]: `P_c = ṁ cp (T02 − T01)`
-/// (physics.md §9.2). ṁ [kg/s], cp [J/(kg K)], T01, T02 \[K\].
+/// (physics.md §9.2). ṁ \[kg/s\], cp \[J/(kg K)\], T01, T02 \[K\].
 pub fn compressor_power<S: Scalar>(mdot: S, cp: S, t01: S, t02: S) -> S {
     mdot * cp * (t02 - t01)
 }

@@ -108,11 +108,11 @@ impl Issues {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct MapScale {
-    /// Mass-flow multiplier [-].
+    /// Mass-flow multiplier \[-\].
     pub flow: f64,
-    /// Efficiency multiplier [-].
+    /// Efficiency multiplier \[-\].
     pub eta: f64,
-    /// Multiplier of (pressure ratio − 1) [-].
+    /// Multiplier of (pressure ratio − 1) \[-\].
     pub pr: f64,
 }
 

@@ -45,45 +45,45 @@ pub use map_file::{MapError, MapScale};
 pub use turbine::*;
 
 /// Ratio of specific heats used only to form the compressor head coordinate
-/// `h = PR^((γ−1)/γ) − 1` of the map (air, γ = 1.4) [-]. It is an internal coordinate
+/// `h = PR^((γ−1)/γ) − 1` of the map (air, γ = 1.4) \[-\]. It is an internal coordinate
 /// change (exactly invertible), not a thermodynamic property of the working gas.
 pub const GAMMA_MAP: f64 = 1.4;
 const K_MAP: f64 = (GAMMA_MAP - 1.0) / GAMMA_MAP;
 
-/// Turbocharger rotor polar moment of inertia of the KKK M4B 754/345 [kg m²] (source papers).
+/// Turbocharger rotor polar moment of inertia of the KKK M4B 754/345 \[kg m²\] (source papers).
 pub const TC_INERTIA_KG_M2: f64 = 7.5e-4;
 
 /// rpm → rad/s.
 pub const RPM_TO_RAD_S: f64 = PI / 30.0;
 
 /// Left of surge: the flow falls linearly from the surge flow and crosses zero at a
-/// shut-off pressure ratio at most `PR_s + SURGE_SHUTOFF_FRAC·(PR_s − 1) + DPR_MIN` [-].
+/// shut-off pressure ratio at most `PR_s + SURGE_SHUTOFF_FRAC·(PR_s − 1) + DPR_MIN` \[-\].
 pub const SURGE_SHUTOFF_FRAC: f64 = 0.05;
 /// Right of choke: a pressure-ratio drop of `CHOKE_DROP_FRAC·(PR_c − 1) + DPR_MIN` below
-/// the choke pressure ratio adds one choke flow (plus the passage term) [-]. With 4 the
+/// the choke pressure ratio adds one choke flow (plus the passage term) \[-\]. With 4 the
 /// flow at PR = 1 is ≈ 1.25 ṁ_choke: in map terms a steep PR drop at nearly constant flow
 /// (physics.md §9.1) while dṁ/dPR stays finite.
 pub const CHOKE_DROP_FRAC: f64 = 4.0;
-/// Minimum pressure-ratio width of the surge/choke extrapolation ramps [-].
+/// Minimum pressure-ratio width of the surge/choke extrapolation ramps \[-\].
 pub const DPR_MIN: f64 = 0.01;
 /// Linearised conductance of the stationary compressor passage, kg/s (corrected) per unit
 /// pressure ratio. It is the only flow path at N = 0 (`ṁ = K (1 − PR)`), and fades with
 /// speed as `K ν₀⁴/(ν₀⁴ + ν⁴)` (ν = N/N_max, ν₀ = lowest line) so that it does not mask
 /// choke at high speed. [F: plausible value, regularised orifice of ≈ 3e-3 m²]
 pub const K_PASSAGE: f64 = 5.0;
-/// Lower bound on the compressor isentropic efficiency returned by the map [-]
+/// Lower bound on the compressor isentropic efficiency returned by the map \[-\]
 /// (extrapolation above the top speed multiplies η by exp(1 − N/N_max)).
 pub const ETA_C_MIN: f64 = 0.05;
 
 /// Regularisation parameter δ of the turbine flow function
-/// `F = regRoot(1 − ER⁻², δ)` [-]; |ER − 1| ≲ δ/2 is the smoothed zone.
+/// `F = regRoot(1 − ER⁻², δ)` \[-\]; |ER − 1| ≲ δ/2 is the smoothed zone.
 pub const TURBINE_REG_DELTA: f64 = 0.01;
 
 /// Reverse flow through the turbine (ER < 1) is this fraction of the mirrored Stodola
 /// flow once |1 − ER⁻²| ≫ [`TURBINE_REVERSE_X0`] (higher loss when flowing backwards
-/// through rotor and nozzle) [-]. [F: plausible value; no surge/backflow data]
+/// through rotor and nozzle) \[-\]. [F: plausible value; no surge/backflow data]
 pub const TURBINE_REVERSE_FACTOR: f64 = 0.5;
-/// Width in x = 1 − ER⁻² over which the reverse-flow damping sets in [-].
+/// Width in x = 1 − ER⁻² over which the reverse-flow damping sets in \[-\].
 pub const TURBINE_REVERSE_X0: f64 = 0.1;
 
 const P_FLOOR_PA: f64 = 1.0;
@@ -94,16 +94,16 @@ fn floor_re<S: Scalar>(x: S, lo: f64) -> S {
     if x.re() >= lo { x } else { c(lo) }
 }
 
-/// Width of the smooth floor on the turbocharger speed in [`shaft_acceleration`] [rad/s]
+/// Width of the smooth floor on the turbocharger speed in [`shaft_acceleration`] \[rad/s\]
 /// (0.01 % of the 15000–45000 rpm range the MWM's turbocharger runs in; the floor only acts
 /// near standstill).
 pub const SHAFT_SPEED_FLOOR_WIDTH_RAD_S: f64 = 1.0;
 
-/// Turbocharger shaft acceleration [rad/s²] (physics.md §9.4, OpenWAM
+/// Turbocharger shaft acceleration \[rad/s²\] (physics.md §9.4, OpenWAM
 /// `TEjeTurbogrupo.cpp`): `dω/dt = (η_m P_t − P_c)/(I max(ω, ω_min))`, with the total
 /// turbine power P_t \[W\] (sum of the entries), compressor power P_c \[W\], shaft speed ω
-/// [rad/s], inertia I [kg m²] (e.g. [`TC_INERTIA_KG_M2`]), mechanical efficiency η_m [-]
-/// and a speed floor ω_min [rad/s] > 0 that keeps the torque finite at standstill. The
+/// \[rad/s\], inertia I \[kg m²\] (e.g. [`TC_INERTIA_KG_M2`]), mechanical efficiency η_m \[-\]
+/// and a speed floor ω_min \[rad/s\] > 0 that keeps the torque finite at standstill. The
 /// floor is the smooth maximum `(ω + ω_min + √((ω − ω_min)² + ε²))/2`, ε =
 /// [`SHAFT_SPEED_FLOOR_WIDTH_RAD_S`], so the rate stays C¹ (and its Jacobian continuous)
 /// through it; far above the floor it differs from ω by ε²/(4(ω − ω_min)).

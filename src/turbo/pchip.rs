@@ -15,7 +15,7 @@ pub(super) fn fb_slope<S: Scalar>(h0: f64, h1: f64, del0: S, del1: S) -> S {
     }
 }
 
-/// Cubic Hermite basis [h00, h10, h01, h11] at local coordinate `t` ∈ [0, 1].
+/// Cubic Hermite basis \[h00, h10, h01, h11\] at local coordinate `t` ∈ \[0, 1\].
 #[inline]
 pub(super) fn hermite_basis<S: Scalar>(t: S) -> [S; 4] {
     let t2 = t * t;
@@ -37,12 +37,12 @@ pub(super) fn hermite_with<S: Scalar + std::ops::Mul<Y, Output = S>, Y: Scalar>(
     w[0] * y0 + w[1] * d0 * h + w[2] * y1 + w[3] * d1 * h
 }
 
-/// Cubic Hermite on one interval of width `h`, local coordinate `t` ∈ [0, 1].
+/// Cubic Hermite on one interval of width `h`, local coordinate `t` ∈ \[0, 1\].
 pub(super) fn hermite<S: Scalar>(t: S, h: f64, y0: S, y1: S, d0: S, d1: S) -> S {
     hermite_with(&hermite_basis(t), h, y0, y1, d0, d1)
 }
 
-/// Index i of the interval [x_i, x_{i+1}] for x (clamped to [0, n−2]).
+/// Index i of the interval \[x_i, x_{i+1}\] for x (clamped to \[0, n−2\]).
 pub(super) fn locate(xs: &[f64], x: f64) -> usize {
     let n = xs.len();
     if n < 2 {
@@ -116,7 +116,7 @@ impl Pchip {
     }
 
     /// Value; outside the data the end cubic is continued (used for β, which only leaves
-    /// [0, 1] by rounding).
+    /// \[0, 1\] by rounding).
     pub(super) fn eval<S: Scalar>(&self, xq: S) -> S {
         match self.basis(xq) {
             Some(b) => self.eval_with(&b),
@@ -144,7 +144,7 @@ impl Pchip {
     }
 
     /// First (`last` false) or last node value: what [`Pchip::eval`] gives exactly at the
-    /// first or last node (the Hermite basis there is [1, 0, 0, 0] or [0, 0, 1, 0]).
+    /// first or last node (the Hermite basis there is \[1, 0, 0, 0\] or \[0, 0, 1, 0\]).
     pub(super) fn end_value(&self, last: bool) -> f64 {
         let v = if last { self.y.last() } else { self.y.first() };
         v.copied().unwrap_or(0.0)

@@ -9,9 +9,9 @@ pub const SPEEDS_KRPM: [f64; 9] = [15.0, 20.0, 25.0, 30.0, 35.0, 40.0, 45.0, 50.
 pub const N_DESIGN_RPM: f64 = 44_000.0;
 /// Shut-off head h0 = PR0^(2/7) − 1 of the ellipse at N_DESIGN (∝ N²).
 pub const H0_DESIGN: f64 = 0.245;
-/// Zero-head ("ellipse") flow at N_DESIGN (∝ N) [kg/s].
+/// Zero-head ("ellipse") flow at N_DESIGN (∝ N) \[kg/s\].
 pub const MDOT_ELL_DESIGN: f64 = 0.517;
-/// Surge line h_s = A ṁ^b through these two points (ṁ [kg/s], PR).
+/// Surge line h_s = A ṁ^b through these two points (ṁ \[kg/s\], PR).
 pub const SURGE_P1: (f64, f64) = (0.15, 1.3);
 pub const SURGE_P2: (f64, f64) = (0.30, 2.1);
 /// Choke end of every line at x = ṁ/ṁ_ell = X_CHOKE.
@@ -107,7 +107,7 @@ pub fn compressor_map() -> CompressorMap {
 // --- turbine ----------------------------------------------------------------
 pub const TURB_SPEEDS: [f64; 6] = [500.0, 800.0, 1100.0, 1400.0, 1700.0, 2000.0];
 pub const TURB_ER: [f64; 10] = [1.0, 1.05, 1.1, 1.2, 1.35, 1.5, 1.7, 2.0, 2.4, 3.0];
-/// Stodola capacity per entry at zero speed [kg/s K^0.5/bar].
+/// Stodola capacity per entry at zero speed \[kg/s K^0.5/bar\].
 pub const PHI0: f64 = 4.39;
 /// Centrifugal blockage: capacity × (1 − A_N (N_red/N_REF)²/ER).
 pub const A_N: f64 = 0.06;

@@ -21,9 +21,9 @@ use crate::scalar::{Scalar, c, reg_root};
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct TurbineFlowPoint {
-    /// Expansion ratio p03/p4 (total inlet to static outlet) [-].
+    /// Expansion ratio p03/p4 (total inlet to static outlet) \[-\].
     pub er: f64,
-    /// Reduced mass flow ṁ √T03 / p03 [kg/s · K^0.5 / bar], per entry.
+    /// Reduced mass flow ṁ √T03 / p03 \[kg/s · K^0.5 / bar\], per entry.
     #[serde(rename = "mdot_red_kg_sqrtK_per_s_bar")]
     pub mdot_red_kg_sqrtk_per_s_bar: f64,
 }
@@ -32,7 +32,7 @@ pub struct TurbineFlowPoint {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct TurbineSpeedLine {
-    /// Reduced speed N/√T03 [rpm/K^0.5].
+    /// Reduced speed N/√T03 \[rpm/K^0.5\].
     #[serde(rename = "n_red_rpm_per_sqrtK")]
     pub n_red_rpm_per_sqrtk: f64,
     /// Points by increasing expansion ratio.
@@ -43,9 +43,9 @@ pub struct TurbineSpeedLine {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct TurbineEfficiencyPoint {
-    /// Blade speed ratio U/c_s [-].
+    /// Blade speed ratio U/c_s \[-\].
     pub bsr: f64,
-    /// Total-to-static isentropic efficiency [-].
+    /// Total-to-static isentropic efficiency \[-\].
     pub eta: f64,
 }
 
@@ -63,7 +63,7 @@ pub struct TurbineMap {
     pub source: String,
     /// Rotor tip (inlet) diameter for the blade speed U = ω D/2 \[m\].
     pub tip_diameter_m: f64,
-    /// Number of identical entries (2 for twin entry) [-].
+    /// Number of identical entries (2 for twin entry) \[-\].
     pub n_entries: u32,
     /// Flow lines per entry, by increasing reduced speed.
     pub speed_lines: Vec<TurbineSpeedLine>,
@@ -242,18 +242,18 @@ fn turbine_flow_function<S: Scalar>(er: S) -> S {
 /// Prepared turbine flow line: capacity φ = ṁ_red / F(ER) as a PCHIP in ER (> 1).
 #[derive(Debug, Clone)]
 struct TurbLine {
-    /// φ [kg/s · K^0.5 / Pa].
+    /// φ \[kg/s · K^0.5 / Pa\].
     phi: Pchip,
 }
 
 /// Result of one turbine entry evaluation (map scale applied).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TurbinePoint<S> {
-    /// Mass flow through the entry [kg/s] (negative: reverse flow for p4 > p03).
+    /// Mass flow through the entry \[kg/s\] (negative: reverse flow for p4 > p03).
     pub mdot: S,
     /// Shaft power of the entry \[W\] (before mechanical losses).
     pub power: S,
-    /// Total-to-static isentropic efficiency [-].
+    /// Total-to-static isentropic efficiency \[-\].
     pub eta: S,
     /// Outlet total temperature \[K\].
     pub t04: S,
@@ -264,7 +264,7 @@ pub struct TurbinePoint<S> {
 pub struct Turbine {
     map: TurbineMap,
     scale: MapScale,
-    /// Reduced speeds of the lines [rad/s/K^0.5].
+    /// Reduced speeds of the lines \[rad/s/K^0.5\].
     n_red: Vec<f64>,
     lines: Vec<TurbLine>,
     /// Smallest tabulated ER over the lines (1 if a line starts at 1).
@@ -359,8 +359,8 @@ impl Turbine {
         self.map.n_entries
     }
 
-    /// Total-to-static efficiency η(BSR) [-] from the map's blade speed ratio table (PCHIP,
-    /// last value held beyond the table, counted), × scale.eta, clamped to [0, 1]; BSR [-]
+    /// Total-to-static efficiency η(BSR) \[-\] from the map's blade speed ratio table (PCHIP,
+    /// last value held beyond the table, counted), × scale.eta, clamped to \[0, 1\]; BSR \[-\]
     /// (efficiency against blade speed ratio, physics.md §9.3).
     pub(super) fn eta_from_bsr<S: Scalar>(&self, bsr: S, counter: &ExtrapCounter) -> S {
         if bsr.re() > self.bsr_table_max {
@@ -379,7 +379,7 @@ impl Turbine {
     /// One turbine entry, quasi-steady (physics.md §9.3).
     ///
     /// Inputs: inlet total pressure p03 \[Pa\], inlet total temperature T03 \[K\], outlet static
-    /// pressure p4 \[Pa\], shaft speed ω [rad/s], gas cp [J/(kg K)] and γ [-].
+    /// pressure p4 \[Pa\], shaft speed ω \[rad/s\], gas cp \[J/(kg K)\] and γ \[-\].
     /// * ER = p03/p4; the map is read at ER_map = 1 + (ER − 1)/scale.pr and reduced speed
     ///   N_red = N/√T03 (PCHIP in ER along each line, PCHIP across lines; speeds outside
     ///   the table hold the nearest line, ER outside the tabulated range holds the flow
@@ -390,7 +390,7 @@ impl Turbine {
     ///   temperature of the reverse stream too).
     /// * Δh_s = cp T03 (1 − ER^(−(γ−1)/γ)), c_s = √(2 Δh_s), U = ω D_t/2, BSR = U/c_s,
     ///   η = η(BSR) × scale.eta (Watson & Janota 1982; OpenWAM `TTurbinaSimple`).
-    /// * P = ṁ Δh_s η, T04 = T03 − P/(ṁ cp) = T03 [1 − η (1 − ER^(−(γ−1)/γ))].
+    /// * P = ṁ Δh_s η, T04 = T03 − P/(ṁ cp) = T03 \[1 − η (1 − ER^(−(γ−1)/γ))\].
     /// * For ER ≤ 1: η = 0, P = 0, T04 = T03. Negative ω is treated as 0; pressures and
     ///   temperatures are floored at 1 Pa / 1 K, so finite inputs never give NaN.
     #[allow(clippy::too_many_arguments)]
@@ -456,7 +456,7 @@ impl Turbine {
     }
 
     /// Blade speed ratio `BSR = U/c_s`, U = ω D_t/2, c_s = √(2 cp T03 (1 − ER^(−(γ−1)/γ)))
-    /// [-] (physics.md §9.3); ω [rad/s], T03 \[K\], ER = p03/p4 [-], cp [J/(kg K)], γ [-].
+    /// \[-\] (physics.md §9.3); ω \[rad/s\], T03 \[K\], ER = p03/p4 \[-\], cp \[J/(kg K)\], γ \[-\].
     /// Returns +∞ for ER ≤ 1 (no isentropic spouting velocity).
     pub fn blade_speed_ratio(&self, omega: f64, t03: f64, er: f64, cp: f64, gamma: f64) -> f64 {
         let x = 1.0 - er.powf(-(gamma - 1.0) / gamma);
