@@ -36,7 +36,7 @@ const STUDY_METHODS: &str = "bdf,tr_bdf2,esdirk34,tsit45,rk4";
 
 #[derive(clap::Args, Clone)]
 struct SolverArgs {
-    /// Integration method: bdf (default), tr_bdf2, esdirk34, tsit45, rk4 (fixed crank-angle step, see --step-deg), or
+    /// Integration method: bdf (default), tr_bdf2, esdirk34, tsit45, rk4 (fixed crank-angle step, see --step-deg; events located), rk4_grid (the same, events taken at the step after them, as classic codes did), or
     /// cvode (SUNDIALS CVODE with KLU; only in a build with `--features cvode`).
     #[arg(long, default_value = "bdf")]
     solver: String,
@@ -118,7 +118,7 @@ enum Command {
         /// Override the scenario's duration [s] (default 2 s to keep the study short).
         #[arg(long, default_value_t = 2.0)]
         duration_s: f64,
-        /// Methods, comma separated (bdf, tr_bdf2, esdirk34, tsit45, rk4, and cvode in a build with the `cvode`
+        /// Methods, comma separated (bdf, tr_bdf2, esdirk34, tsit45, rk4, rk4_grid, and cvode in a build with the `cvode`
         /// feature, where it is also in the default list).
         #[arg(long, default_value = STUDY_METHODS)]
         methods: String,
@@ -299,7 +299,7 @@ fn load_inputs(
 /// A method named on the command line by `flag`, which this build can run.
 fn parse_method(flag: &str, name: &str) -> Result<Method, String> {
     let m = Method::from_name(name).ok_or_else(|| {
-        format!("{flag}: \"{name}\" is not a method: expected bdf, tr_bdf2, esdirk34, tsit45, rk4 or cvode")
+        format!("{flag}: \"{name}\" is not a method: expected bdf, tr_bdf2, esdirk34, tsit45, rk4, rk4_grid or cvode")
     })?;
     if !m.available() {
         return Err(format!("{flag} {name}: {}", dieselsim::solver::CVODE_MISSING));

@@ -96,6 +96,44 @@ fn bdf_error_falls_monotonically_with_rtol_and_rk4_with_the_step() {
     }
 }
 
+/// The classic codes' march (`rk4_grid`: events at the grid point after them) converges only
+/// to first order in the step, because each event is late by up to one step, while the same
+/// RK4 with its events located is far more accurate at the same step.
+#[test]
+fn grid_event_rk4_is_first_order_and_its_events_late_by_up_to_a_step() {
+    let mut sim = short(0.5);
+    let reference = run_cases(&sim, &[StudyCase { method: Method::Bdf, rtol: 1e-10, step_deg: 0.0 }], 1).remove(0);
+    sim.start = reference.start.clone();
+    let steps = [1.0, 0.5, 0.25];
+    let mut cases: Vec<StudyCase> =
+        steps.iter().map(|&s| StudyCase { method: Method::Rk4Grid, rtol: 0.0, step_deg: s }).collect();
+    cases.push(StudyCase { method: Method::Rk4Fixed, rtol: 0.0, step_deg: 0.25 });
+    let runs = run_cases(&sim, &cases, 2);
+    let table = rows(&cases, &runs, &reference);
+    for r in &table {
+        println!(
+            "{:<20} speed err {:.3e} rpm, pmax err {:.3e} bar, event err {:.3e} °CA, events {}",
+            r.label, r.errors.speed_rpm, r.errors.pmax_bar, r.errors.event_deg, r.transient_events
+        );
+        assert!(r.error.is_none(), "{}: {:?}", r.label, r.error);
+    }
+    assert!(monotone(&table, Method::Rk4Grid, 1e-6), "grid-event RK4 error not monotone in the step");
+    for (r, &step) in table.iter().zip(&steps) {
+        // Late by a sizeable part of a step (not located), and by at most two: a crank event
+        // by up to one, an ignition by up to one more after its late SOI.
+        assert!(r.errors.event_deg <= 2.0 * step && r.errors.event_deg > 0.3 * step, "{}", r.label);
+    }
+    // First order: halving the step about halves the pressure error (fourth order would
+    // divide it by 16).
+    let p: Vec<f64> = table.iter().take(3).map(|r| r.errors.pmax_bar).collect();
+    for w in p.windows(2) {
+        let ratio = w[0] / w[1];
+        assert!(ratio > 1.2 && ratio < 4.0, "pmax error ratio per halving {ratio} ({p:?})");
+    }
+    let located = &table[3];
+    assert!(located.errors.pmax_bar < 0.1 * table[2].errors.pmax_bar, "located {:e}", located.errors.pmax_bar);
+}
+
 /// The sparsity pattern as the solvers probe it (`solver::sparsity`), as (row, column) pairs.
 fn probed_pattern(sim: &Simulation, modes: &dieselsim::engine::Modes, t: f64, y: &[f64]) -> Vec<(usize, usize)> {
     let cols = probe_columns(y.len(), |v, out| probe_jac_v(&sim.engine, &sim.env, modes, t, y, v, out));

@@ -32,14 +32,14 @@ impl StudyCase {
             Method::Esdirk34 => 1.75,
             Method::Tsit45 => 0.64,
             Method::Cvode => 1.4,
-            Method::Rk4Fixed => return 1.79 * 0.2 / self.step_deg.max(1e-6),
+            Method::Rk4Fixed | Method::Rk4Grid => return 1.79 * 0.2 / self.step_deg.max(1e-6),
         };
         per_method * (1e-6 / self.rtol.max(1e-300)).powf(0.16)
     }
 
     /// A short label, e.g. `bdf rtol 1e-6` or `rk4_fixed 0.2deg`.
     pub fn label(&self) -> String {
-        if self.method == Method::Rk4Fixed {
+        if self.method.is_fixed_step() {
             format!("{} {}deg", self.method.name(), self.step_deg)
         } else {
             format!("{} rtol {:e}", self.method.name(), self.rtol)
@@ -154,7 +154,7 @@ pub fn run_cases(base: &Simulation, cases: &[StudyCase], threads: usize) -> Vec<
             s.solver.rtol = c.rtol;
             // Absolute tolerances follow rtol (as fractions of each state's nominal size),
             // or the error stalls at the absolute tolerance as rtol tightens.
-            if c.method != Method::Rk4Fixed {
+            if !c.method.is_fixed_step() {
                 s.solver.atol = c.rtol;
             }
             s.solver.step_deg = c.step_deg;
@@ -413,22 +413,26 @@ pub fn cheapest_at_matched_accuracy(rows: &[StudyRow]) -> Vec<&StudyRow> {
 }
 
 /// Text and JSON of [`cheapest_at_matched_accuracy`]: each method's run and its wall time
-/// relative to the fixed-step scheme's (below 1 = cheaper than the fixed step).
+/// relative to the fixed-step scheme's (below 1 = cheaper than the fixed step), and to the
+/// grid-event fixed step's (`rk4_grid`, the classic codes' way) where that was run.
 fn matched_summary(rows: &[StudyRow]) -> (String, serde_json::Value) {
     let best = cheapest_at_matched_accuracy(rows);
-    let fixed = best.iter().find(|r| r.case.method == Method::Rk4Fixed).map(|r| r.wall_time_s);
+    let wall_of = |m: Method| best.iter().find(|r| r.case.method == m).map(|r| r.wall_time_s);
+    let (fixed, grid) = (wall_of(Method::Rk4Fixed), wall_of(Method::Rk4Grid));
     let mut text =
         format!("matched accuracy ({MATCHED_SPEED_RPM} rpm, {MATCHED_PMAX_BAR} bar), cheapest run per method:\n");
     let mut json = Vec::new();
     for r in &best {
         let ratio = fixed.map(|f| r.wall_time_s / f);
+        let ratio_grid = grid.map(|g| r.wall_time_s / g);
         text.push_str(&format!(
-            "  {:<22} {:>8.3} s{}\n",
+            "  {:<22} {:>8.3} s{}{}\n",
             r.label,
             r.wall_time_s,
-            ratio.map(|q| format!("  ({q:.2}x the fixed step)")).unwrap_or_default()
+            ratio.map(|q| format!("  ({q:.2}x the fixed step)")).unwrap_or_default(),
+            ratio_grid.map(|q| format!("  ({q:.2}x the grid-event fixed step)")).unwrap_or_default()
         ));
-        json.push(serde_json::json!({ "method": r.case.method.name(), "label": r.label, "wall_time_s": r.wall_time_s, "wall_over_fixed_step": ratio }));
+        json.push(serde_json::json!({ "method": r.case.method.name(), "label": r.label, "wall_time_s": r.wall_time_s, "wall_over_fixed_step": ratio, "wall_over_grid_step": ratio_grid }));
     }
     (text, serde_json::Value::Array(json))
 }
@@ -450,7 +454,7 @@ pub fn tolerance_study(
     }
     let mut cases = Vec::new();
     for &m in methods {
-        if m == Method::Rk4Fixed {
+        if m.is_fixed_step() {
             cases.extend(STUDY_STEPS_DEG.iter().map(|&s| StudyCase { method: m, rtol: 0.0, step_deg: s }));
         } else {
             cases.extend(STUDY_RTOLS.iter().map(|&r| StudyCase { method: m, rtol: r, step_deg: 0.2 }));
@@ -471,7 +475,7 @@ pub fn tolerance_study(
             "monotone_by_channel": monotone_by_channel(&table, m),
         });
         // A slope against rtol only for the adaptive methods (RK4 has a step, not an rtol).
-        if m != Method::Rk4Fixed {
+        if !m.is_fixed_step() {
             entry["slope_log_err_vs_log_rtol"] = serde_json::json!(proportionality(&table, m, 10.0 * floor));
         }
         props.insert(m.name().into(), entry);

@@ -6,6 +6,11 @@
 //! to the crossing, found by regula falsi on the step fraction (each trial a shorter RK4
 //! step from the same start). Time stops of the driver (end of the transient) are taken at
 //! the first step end at or after them. No error control: accuracy is set by the step alone.
+//!
+//! With `locate_events` false (`--solver rk4_grid`) nothing is located: the march stays on
+//! the grid and every event (crank or ignition) is taken at the end of the step in which it
+//! falls, as classic transient codes did at their 1 °CA step, so each event is late by up to
+//! one step.
 
 use super::{Driver, SolverStats};
 use crate::engine::{Engine, Environment, Modes};
@@ -13,7 +18,9 @@ use crate::error::SimError;
 use std::cell::RefCell;
 use std::time::Instant;
 
-/// March with RK4 at `step_deg` °CA from `(t0, y0)` until the driver is finished.
+/// March with RK4 at `step_deg` °CA from `(t0, y0)` until the driver is finished; events
+/// located (`locate_events`) or taken at the grid point after them.
+#[allow(clippy::too_many_arguments)]
 pub fn integrate_fixed_step(
     engine: &Engine,
     env: &Environment,
@@ -21,13 +28,15 @@ pub fn integrate_fixed_step(
     t0: f64,
     y0: &[f64],
     step_deg: f64,
+    locate_events: bool,
     driver: &mut dyn Driver,
 ) -> (SolverStats, Result<(), SimError>) {
     let start = Instant::now();
     let n = y0.len();
     let ti = engine.layout.crank;
     let h = step_deg.to_radians();
-    let mut stats = SolverStats { method: format!("rk4_fixed_{step_deg}deg"), ..Default::default() };
+    let name = if locate_events { "rk4_fixed" } else { "rk4_grid" };
+    let mut stats = SolverStats { method: format!("{name}_{step_deg}deg"), ..Default::default() };
     // θ-form state: the crank slot holds the time.
     let buf = RefCell::new(vec![0.0; n]);
     let f = |theta: f64, x: &[f64], out: &mut [f64], evals: &mut usize| {
@@ -73,7 +82,7 @@ pub fn integrate_fixed_step(
             next_grid = theta0 + (grid_index + 1) as f64 * h;
         }
         let th_event = modes.borrow().theta_next();
-        let mut th_end = next_grid.min(th_event);
+        let mut th_end = if locate_events { next_grid.min(th_event) } else { next_grid };
         let mut dh = th_end - theta;
         // The driver's next time stop, asked before the step changes its bookkeeping.
         let time_stop = driver.next_stop(t_now);
@@ -84,7 +93,7 @@ pub fn integrate_fixed_step(
             let m = modes.borrow();
             let (g0, g1) = (m.ignition_function(engine, &x0), m.ignition_function(engine, &x));
             let crosses = g0 < 0.0 && g1 >= 0.0;
-            if crosses {
+            if crosses && locate_events {
                 dh *= crossing_fraction(g0, g1, |a| {
                     rk4(theta, &x0, a * dh, &mut x, &mut evals);
                     m.ignition_function(engine, &x)

@@ -43,8 +43,13 @@ pub enum Method {
     Esdirk34,
     /// Tsitouras 5(4) explicit Runge–Kutta.
     Tsit45,
-    /// Classical RK4 at a fixed crank-angle step (`SolverOptions::step_deg`), the legacy scheme.
+    /// Classical RK4 at a fixed crank-angle step (`SolverOptions::step_deg`), the fixed-step
+    /// scheme: steps shortened to land on each crank event, ignition located in its step.
     Rk4Fixed,
+    /// The same RK4 march as classic transient codes ran it: every event (crank or ignition)
+    /// is taken at the end of the step in which it falls, on the regular grid, without
+    /// shortening a step; its angle is then late by up to one step.
+    Rk4Grid,
     /// SUNDIALS CVODE (variable-order BDF) with the KLU sparse direct solver and a coloured
     /// exact Jacobian. Needs the `cvode` cargo feature; without it, [`integrate`] returns an
     /// error naming the feature (the variant exists so that the CLI can say so).
@@ -60,6 +65,7 @@ impl Method {
             "esdirk34" => Some(Self::Esdirk34),
             "tsit45" => Some(Self::Tsit45),
             "rk4" | "rk4_fixed" => Some(Self::Rk4Fixed),
+            "rk4_grid" => Some(Self::Rk4Grid),
             "cvode" | "cvode_klu" => Some(Self::Cvode),
             _ => None,
         }
@@ -72,8 +78,13 @@ impl Method {
             Self::Esdirk34 => "esdirk34",
             Self::Tsit45 => "tsit45",
             Self::Rk4Fixed => "rk4_fixed",
+            Self::Rk4Grid => "rk4_grid",
             Self::Cvode => "cvode",
         }
+    }
+    /// Whether the method marches at a fixed crank-angle step (`step_deg`, no rtol).
+    pub fn is_fixed_step(self) -> bool {
+        matches!(self, Self::Rk4Fixed | Self::Rk4Grid)
     }
     /// Whether this build can run the method (CVODE needs the `cvode` feature).
     pub fn available(self) -> bool {
@@ -415,9 +426,10 @@ pub fn integrate(
         (Method::Bdf, false) => solve_with!(NalgebraMat<f64>, |p| p.bdf::<NalgebraLU<f64>>()),
         (Method::TrBdf2, false) => solve_with!(NalgebraMat<f64>, |p| p.tr_bdf2::<NalgebraLU<f64>>()),
         (Method::Esdirk34, false) => solve_with!(NalgebraMat<f64>, |p| p.esdirk34::<NalgebraLU<f64>>()),
-        (Method::Rk4Fixed, _) => {
+        (Method::Rk4Fixed | Method::Rk4Grid, _) => {
             *modes.borrow_mut() = saved.clone();
-            let (st, r) = fixed_step::integrate_fixed_step(engine, env, modes, t0, y0, opts.step_deg, driver);
+            let locate = opts.method == Method::Rk4Fixed;
+            let (st, r) = fixed_step::integrate_fixed_step(engine, env, modes, t0, y0, opts.step_deg, locate, driver);
             stats = st;
             r
         }
