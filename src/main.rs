@@ -93,7 +93,7 @@ enum Command {
         /// Scenario file (default: embedded 10→75 % load step).
         #[arg(long)]
         scenario: Option<PathBuf>,
-        /// Override the scenario's duration [s].
+        /// Override the scenario's duration \[s\].
         #[arg(long)]
         duration_s: Option<f64>,
         /// Relative tolerance of the reference (the check run uses a 10× tighter one).
@@ -115,7 +115,7 @@ enum Command {
         /// Scenario file (default: embedded 10→75 % load step).
         #[arg(long)]
         scenario: Option<PathBuf>,
-        /// Override the scenario's duration [s] (default 2 s to keep the study short).
+        /// Override the scenario's duration \[s\] (default 2 s to keep the study short).
         #[arg(long, default_value_t = 2.0)]
         duration_s: f64,
         /// Methods, comma separated (bdf, tr_bdf2, esdirk34, tsit45, rk4, rk4_grid, and cvode in a build with the `cvode`
@@ -259,7 +259,7 @@ enum Command {
         /// Engine model file (default: the embedded MWM TbRHS 518S).
         #[arg(long)]
         model: Option<PathBuf>,
-        /// Engine speed [rpm].
+        /// Engine speed \[rpm\].
         #[arg(long)]
         speed_rpm: f64,
         /// Load \[% of full-load torque at that speed\].

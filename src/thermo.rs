@@ -243,7 +243,7 @@ const T_MID: f64 = 1000.0;
 const _: () = assert!(O2.t_mid == T_MID && N2.t_mid == T_MID && CO2.t_mid == T_MID && H2O.t_mid == T_MID);
 
 /// Mixture cp and sensible h at one composition in one temperature range, as polynomials
-/// in T \[J/(kg K)\], [J/kg]:
+/// in T \[J/(kg K)\], \[J/kg\]:
 ///
 /// ```text
 /// cp(T)  = c0 + c1 T + c2 T² + c3 T³ + c4 T⁴
@@ -328,7 +328,7 @@ impl MixRange {
         }
     }
 
-    /// (h_s, cp) at a fixed (f64) temperature `t` \[K\] and burned fraction x [-]: the
+    /// (h_s, cp) at a fixed (f64) temperature `t` \[K\] and burned fraction x \[-\]: the
     /// polynomials are evaluated in f64 and only the combination in x is in `S`.
     #[inline]
     fn hs_cp_at_fixed_t<S: Scalar>(&self, t: f64, x: S) -> (S, S) {
@@ -469,7 +469,7 @@ impl GasModel {
         (1.0 - self.x_st) / self.x_st
     }
 
-    /// Burned fraction of complete lean products at air excess ratio λ ≥ 1 [-]:
+    /// Burned fraction of complete lean products at air excess ratio λ ≥ 1 \[-\]:
     /// x = F/(1 + F), F = F_st/λ (products of fuel mass F per kg of air); λ \[-\]. The
     /// inverse of [`GasModel::lambda_from_x`] (physics.md §1.3).
     pub fn x_from_lambda(&self, lambda: f64) -> f64 {

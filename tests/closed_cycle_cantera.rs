@@ -6,7 +6,7 @@ mod common;
 
 use dieselsim::solver::closed_cycle::{ClosedCycleCase, solve_closed_cycle};
 
-/// (θ \[° ATDC\], p [Pa], T [K]) rows of a reference file.
+/// (θ \[° ATDC\], p \[Pa\], T \[K\]) rows of a reference file.
 fn read_reference(rel: &str) -> Option<Vec<(f64, f64, f64)>> {
     let path = common::data_file(rel)?;
     let text = std::fs::read_to_string(&path).expect("reference file readable");

@@ -27,7 +27,7 @@ fn min_speed(r: &RunResult) -> f64 {
     r.cycles.iter().map(|c| c.speed_rpm).fold(f64::INFINITY, f64::min)
 }
 
-/// Mean boost over the first `n` transient cycles [bar].
+/// Mean boost over the first `n` transient cycles \[bar\].
 fn early_boost(r: &RunResult, n: usize) -> f64 {
     r.cycles.iter().take(n).map(|c| c.boost_bar).sum::<f64>() / n as f64
 }

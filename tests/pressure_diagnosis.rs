@@ -197,7 +197,7 @@ fn two_hidden_effects_pegging_and_tdc_offset_are_both_named() {
     assert!(r.gain.percent["p_cyl1_bar"] >= 50.0);
 }
 
-/// (θ \[° ATDC\], p [Pa]) rows of the Cantera case A reference.
+/// (θ \[° ATDC\], p \[Pa\]) rows of the Cantera case A reference.
 fn cantera_case_a() -> Option<Vec<(f64, f64)>> {
     let path = common::data_file("cantera/closed_cycle_A_motored_adiabatic.csv")?;
     let text = std::fs::read_to_string(&path).unwrap();

@@ -5,7 +5,7 @@
 use crate::measured::MeasuredData;
 use serde::Serialize;
 
-/// Unwrapped crank angle of the measured samples [°]: each step advances by the wrapped
+/// Unwrapped crank angle of the measured samples \[°\]: each step advances by the wrapped
 /// difference (mod 720°).
 pub fn unwrap_crank(c: &[f64]) -> Vec<f64> {
     let mut out = Vec::with_capacity(c.len());

@@ -263,7 +263,7 @@ struct Screen {
     drop: f64,
 }
 
-/// Minimise Σ (r0 + J δ + ½ H δ²)² over δ ∈ [lo, hi]: a grid of 401 points then a golden
+/// Minimise Σ (r0 + J δ + ½ H δ²)² over δ ∈ \[lo, hi\]: a grid of 401 points then a golden
 /// refinement around the best (no simulations, O(n) per point).
 fn quadratic_minimum(r0: &[f64], j: &[f64], h: &[f64], lo: f64, hi: f64) -> (f64, f64) {
     let f = |d: f64| -> f64 { r0.iter().zip(j).zip(h).map(|((r, j), h)| (r + j * d + 0.5 * h * d * d).powi(2)).sum() };

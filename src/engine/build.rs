@@ -329,10 +329,10 @@ pub const SPRAY_DP_PA: f64 = 25e6;
 pub const FUEL_DENSITY_KG_M3: f64 = 840.0;
 
 impl SprayCoupling {
-    /// The coupling of a model's `spray_coupling` block (reference fuel [mg], density
+    /// The coupling of a model's `spray_coupling` block (reference fuel \[mg\], density
     /// \[kg/m³\]).
     fn from_cfg(c: &crate::config::model::SprayCouplingCfg) -> Self {
-        let hk = HiroyasuKadota { a_um: HiroyasuKadota::A_PINTLE };
+        let hk = HiroyasuKadota::default(); // pintle nozzle (IDI)
         let smd_ref_m =
             hk.smd_m(SPRAY_DP_PA, c.reference_density_kg_m3, c.reference_fuel_mg * 1e-6 / FUEL_DENSITY_KG_M3);
         Self { exponent: c.smd_exponent, smd_ref_m, omega_ref: rpm_to_rad_s(c.reference_speed_rpm), hk }

@@ -53,7 +53,7 @@ impl Engine {
         self.watson.shape(phi, delay_angle.max(0.0) / omega.max(1e-3), omega)
     }
 
-    /// O2 partial pressure of a gas [Pa].
+    /// O2 partial pressure of a gas \[Pa\].
     fn p_o2<S: Scalar>(&self, g: &Gas<S>) -> S {
         let y = self.gas.mass_fractions(g.x);
         oxygen_partial_pressure(g.p, y[0], self.gas.molar_mass(g.x))

@@ -106,8 +106,8 @@ impl Wall {
 }
 
 impl Engine {
-    /// Dynamic SOI relative to firing TDC \[rad\] (negative = before TDC) at speed ω [rad/s]:
-    /// −(SOI_ref + advance·(ω − ω_ref)), SOI_ref \[rad\], advance [rad per rad/s]: static SOI
+    /// Dynamic SOI relative to firing TDC \[rad\] (negative = before TDC) at speed ω \[rad/s\]:
+    /// −(SOI_ref + advance·(ω − ω_ref)), SOI_ref \[rad\], advance \[rad per rad/s\]: static SOI
     /// plus a speed advance (physics.md §10.2; the linear advance law is the project's \[F\]).
     pub fn soi_local(&self, omega: f64) -> f64 {
         -(self.soi_btdc + self.soi_advance * (omega - self.soi_ref_omega))
@@ -177,7 +177,7 @@ impl Engine {
         CompressorFlow { mdot, t02 }
     }
 
-    /// Aftercooler core flow from the hot side to the intake manifold [kg/s]:
+    /// Aftercooler core flow from the hot side to the intake manifold \[kg/s\]:
     /// ṁ = C sqrt(ρ_up) regRoot(Δp) (quadratic loss Δp = ṁ²/(C² ρ), regularised near Δp = 0).
     /// The loss is physics.md §9.6's Δp_ac = k_ac ṁ²/ρ (C = 1/sqrt(k_ac) \[m²\]); regRoot is
     /// Modelica's (physics.md §3.3) with δ = 50 Pa. ρ \[kg/m³\], Δp \[Pa\]. Also returns whether
@@ -189,7 +189,7 @@ impl Engine {
         (rho.sqrt() * reg_root(dp, 50.0) * self.ac.flow_const, donor)
     }
 
-    /// Aftercooler effectiveness ε = ε_low + (ε_ref − ε_low) ṁ/ṁ_ref \[-\], ṁ [kg/s]: linear in
+    /// Aftercooler effectiveness ε = ε_low + (ε_ref − ε_low) ṁ/ṁ_ref \[-\], ṁ \[kg/s\]: linear in
     /// flow between the zero-flow and reference values, held within \[0, 1\] ("a function of
     /// load", 1998 paper), for T2' = T2 − ε (T2 − T_w) (physics.md §9.6).
     pub fn aftercooler_effectiveness<S: Scalar>(&self, mdot: S) -> S {
@@ -273,7 +273,7 @@ impl Engine {
         self.annand.heat_flow(h, area, t_gas, t_wall, radiating) * 1.0
     }
 
-    /// Oil viscosity the friction sees [Pa s]: with the `oil_viscosity_friction` mechanism
+    /// Oil viscosity the friction sees \[Pa s\]: with the `oil_viscosity_friction` mechanism
     /// μ_ref (μ/μ_ref)^s of the scenario's oil μ, else the reference oil μ_ref of the friction
     /// constants. Constant for a run: evaluated once at set-up into `Environment::mu_friction`.
     /// μ, μ_ref \[Pa s\] (Vogel, physics.md §8). The power law in s is the project's
@@ -318,7 +318,8 @@ impl Engine {
             Friction::RezekaHenein(rh) => rh.engine_torque(omega, env.mu_friction),
             Friction::MeanFmep { fmep_ref, slope, omega_ref } => {
                 let fmep = (omega - *omega_ref) * *slope + *fmep_ref;
-                fmep_to_mean_torque(fmep, self.swept_volume_total()) * smooth_sign(omega, 0.5)
+                fmep_to_mean_torque(fmep, self.swept_volume_total())
+                    * smooth_sign(omega, crate::physics::OPPOSING_TORQUE_SIGN_WIDTH_RAD_S)
             }
         }
     }
@@ -384,7 +385,7 @@ mod tests {
         Engine::embedded_for_tests()
     }
 
-    /// A gas volume of `v` \[m³\] holding air at p [Pa] and T [K].
+    /// A gas volume of `v` \[m³\] holding air at p \[Pa\] and T \[K\].
     fn air(e: &Engine, p: f64, t: f64, v: f64) -> Gas<f64> {
         let m = p * v / (e.gas.r_gas(0.0) * t);
         e.gas_state(&[m, 0.0, m * e.gas.u_sensible(t, 0.0)], v)

@@ -126,7 +126,7 @@ pub struct Modes {
     pub fault_nan: Option<(f64, usize)>,
 }
 
-/// Wrap `target` forward by whole cycles until it lies after `after` [rad].
+/// Wrap `target` forward by whole cycles until it lies after `after` \[rad\].
 fn next_after(target: f64, after: f64) -> f64 {
     let four_pi = 4.0 * PI;
     let k = ((after - target) / four_pi).floor() + 1.0;

@@ -18,7 +18,7 @@ pub struct Transient {
     title: String,
     cycle: Vec<f64>,
     panels: Vec<Panel>,
-    /// Peak pressure per cylinder [bar], drawn as cylinder 1 plus the range over cylinders
+    /// Peak pressure per cylinder \[bar\], drawn as cylinder 1 plus the range over cylinders
     /// (six crossing lines in one panel cannot be told apart).
     pmax_bar: Vec<Vec<f64>>,
     smoke_bsn: Vec<f64>,

@@ -6,12 +6,8 @@
 //! At a fixed fill a hydraulic brake's torque grows as ω^s (s = 2), so when the engine droops
 //! the brake asks for less than L times the full-load torque (README, *Validation*).
 
-use super::{interp1, pow_pos, smooth_sign};
+use super::{OPPOSING_TORQUE_SIGN_WIDTH_RAD_S, interp1, pow_pos, smooth_sign};
 use crate::scalar::Scalar;
-
-/// Half-width of the smoothed sign of the brake's constant torque C1 \[rad/s\] (the
-/// mean-fmep friction uses the same).
-pub const C1_SIGN_WIDTH_RAD_S: f64 = 0.5;
 
 /// The brake's constants (model file `brake`).
 #[derive(Clone, Debug)]
@@ -34,12 +30,13 @@ impl BrakeParams {
     /// L T_ref/ω_ref^s). L the fill \[-\], ω \[rad/s\], T_ref the full-load torque at ω_ref
     /// \[N m\], ω_ref \[rad/s\]. A brake only absorbs power (T_L ω ≥ 0): the torque is odd in
     /// ω, so a stalling engine is not driven backwards by C1, and C1's sign is smoothed over
-    /// ±[`C1_SIGN_WIDTH_RAD_S`] (relative change 8e-6 at 1180 rpm) for the implicit solver.
+    /// ±[`OPPOSING_TORQUE_SIGN_WIDTH_RAD_S`] (relative change 8e-6 at 1180 rpm) for the implicit solver.
     pub fn torque<S: Scalar>(&self, load: S, omega: S, t_ref: f64, omega_ref: f64) -> S {
         let x = omega / omega_ref;
         // pow_pos is 0 at and below 0: the difference is sgn(x)|x|^s, exactly x^s for x > 0.
         let ratio = pow_pos(x, self.exponent) - pow_pos(-x, self.exponent);
-        let c1 = if self.c1 == 0.0 { S::zero() } else { smooth_sign(omega, C1_SIGN_WIDTH_RAD_S) * self.c1 };
+        let c1 =
+            if self.c1 == 0.0 { S::zero() } else { smooth_sign(omega, OPPOSING_TORQUE_SIGN_WIDTH_RAD_S) * self.c1 };
         load * ratio * t_ref + c1
     }
 
@@ -76,7 +73,7 @@ mod tests {
         let b = brake();
         let (t_ref, w_ref) = (1520.0, 123.6);
         // At the reference speed: C1 + L T_ref (C1 times its smoothed sign w/sqrt(w² + ε²)).
-        let c1 = |w: f64| 20.0 * w / (w * w + C1_SIGN_WIDTH_RAD_S.powi(2)).sqrt();
+        let c1 = |w: f64| 20.0 * w / (w * w + OPPOSING_TORQUE_SIGN_WIDTH_RAD_S.powi(2)).sqrt();
         let t: f64 = b.torque(0.75, w_ref, t_ref, w_ref);
         assert!((t - (c1(w_ref) + 0.75 * 1520.0)).abs() < 1e-9, "{t}");
         // ω² law: 5 % droop leaves 0.95² of the speed term.
@@ -96,7 +93,7 @@ mod tests {
         // ∂T/∂L = T_ref (ω/ω_ref)^s.
         let w = 110.0;
         let dw = b.torque(Dual64::from(0.5), Dual64::new(w, 1.0), t_ref, w_ref).eps;
-        let eps2 = C1_SIGN_WIDTH_RAD_S.powi(2);
+        let eps2 = OPPOSING_TORQUE_SIGN_WIDTH_RAD_S.powi(2);
         let dc1 = 20.0 * eps2 / (w * w + eps2).powf(1.5);
         assert!((dw - 2.0 * 0.5 * t_ref * w / (w_ref * w_ref) - dc1).abs() < 1e-9 * dw.abs(), "{dw}");
         let dl = b.torque(Dual64::new(0.5, 1.0), Dual64::from(w), t_ref, w_ref).eps;

@@ -18,13 +18,13 @@ pub const R_MOLAR_HH: f64 = 8.3143;
 /// Molar mass of O2 \[kg/kmol\].
 pub const M_O2: f64 = 31.998;
 
-/// One standard atmosphere [Pa] (Wolfer's pressure unit).
+/// One standard atmosphere \[Pa\] (Wolfer's pressure unit).
 const ATM_PA: f64 = 101_325.0;
 
-/// Temperature floor of the delay correlations [K] (keeps exp(E/T) finite).
+/// Temperature floor of the delay correlations \[K\] (keeps exp(E/T) finite).
 const T_FLOOR_K: f64 = 200.0;
 
-/// Pressure floor of the power-law delay correlations [bar].
+/// Pressure floor of the power-law delay correlations \[bar\].
 const P_FLOOR_BAR: f64 = 0.1;
 
 /// Crank speed floor where a correlation divides by ω \[rad/s\].
@@ -65,7 +65,7 @@ pub fn wolfer_s<S: Scalar>(p_pa: S, t_k: S) -> S {
     p_atm.powf(-1.19) * (t.recip() * 4650.0).exp() * 0.44e-3
 }
 
-/// Watson, Pilley & Marzouk (1980, SAE 800029): `τ_id [ms] = 3.45 p[bar]^−1.02
+/// Watson, Pilley & Marzouk (1980, SAE 800029): `τ_id [ms] = 3.45 p\[bar\]^−1.02
 /// exp(2100/T)`. `p_pa` \[Pa\], `t_k` \[K\] (floored as in [`wolfer_s`]). Returns seconds.
 pub fn watson_s<S: Scalar>(p_pa: S, t_k: S) -> S {
     let p_bar = soft_floor(p_pa * 1e-5, P_FLOOR_BAR, 0.05);
@@ -430,7 +430,7 @@ pub fn burned_fraction<S: Scalar>(tau: S, shape: &WiebeShape<S>) -> S {
 }
 
 /// Burn-rate fraction (Watson et al. 1980), the derivative of [`burned_fraction`] in
-/// τ [-]:
+/// τ \[-\]:
 ///
 /// ```text
 /// d(m_b/m_f)/dτ = β K1 K2 τ^(K1−1) (1 − τ^K1)^(K2−1) + (1 − β) K3 K4 τ^(K4−1) exp(−K3 τ^K4)

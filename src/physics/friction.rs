@@ -21,7 +21,7 @@ use crate::scalar::{Scalar, c, smooth_abs, smoothstep};
 use std::f64::consts::PI;
 use std::fmt;
 
-/// Crank angle of one 4-stroke cycle [rad].
+/// Crank angle of one 4-stroke cycle \[rad\].
 const CYCLE_RAD: f64 = 4.0 * PI;
 
 /// One group of identical plain journal bearings (Petroff torque, term 6).
@@ -444,7 +444,7 @@ fn slider_crank_dxdtheta(theta: f64, r: f64, l: f64) -> f64 {
 
 impl RezekaHenein {
     /// Ring loads per unit circumference `W_r = w (p_e + p_g,r)` \[N/m\] of the top ring
-    /// and of each lower ring, for cylinder pressure `p_cyl` [Pa].
+    /// and of each lower ring, for cylinder pressure `p_cyl` \[Pa\].
     fn ring_loads<S: Scalar>(&self, p_cyl: S) -> (S, S) {
         // Gas pressure can only push the ring outwards: floor the gauge pressure at 0
         // (C¹ floor, 1 kPa band) so a crankcase-side overpressure cannot make W < p_e w.
@@ -545,7 +545,7 @@ impl RezekaHenein {
         omega * (self.a6 * mu_oil.max(0.0) * g)
     }
 
-    /// Engine-level friction, terms 5 + 6 [N m]: `a5 (1 + k5|ω|) sgn_s(ω) + a6 μ ω Σ
+    /// Engine-level friction, terms 5 + 6 \[N m\]: `a5 (1 + k5|ω|) sgn_s(ω) + a6 μ ω Σ
     /// π D³L/(4c)` (Rezeka & Henein via physics.md §7.1). ω \[rad/s\], μ \[Pa s\].
     pub fn engine_torque<S: Scalar>(&self, omega: S, mu_oil: f64) -> S {
         self.auxiliaries_torque(omega) + self.bearing_torque(omega, mu_oil)
@@ -758,7 +758,7 @@ impl ChenFlynn {
         (p_max_pa * (self.a * 1e-5) + sp * self.b_bar_s_m + sp * sp * self.q_bar_s2_m2 + self.c_bar) * 1e5
     }
 
-    /// Mean friction torque of a 4-stroke engine [N m]:
+    /// Mean friction torque of a 4-stroke engine \[N m\]:
     /// `T_fr = fmep · V_d,total/(4π) · sgn_s(ω)`, opposing rotation (module docs);
     /// p_max \[Pa\], S̄p \[m/s\], V_d total swept volume \[m³\], ω \[rad/s\], `omega_eps` the
     /// smooth-sign half-width \[rad/s\].

@@ -40,7 +40,7 @@ impl GovernorParams {
         soft_clamp(y, self.rack_min, self.rack_max, 0.01)
     }
 
-    /// Rack acceleration [1/s², rack fraction]: the identified second-order governor
+    /// Rack acceleration \[1/s², rack fraction\]: the identified second-order governor
     /// `ÿ = ω_n² (y_ss − y) − 2 ζ ω_n ẏ` (Watson & Marzouk 1977; physics.md §10.1) plus the
     /// push of the idle and full-load stops ([`rack_stop_accel`]), which the set point y_ss
     /// respects but an overshooting rack would otherwise pass (the speed test reached 103.3 %).

@@ -16,11 +16,11 @@ use crate::scalar::{Scalar, smooth_abs, smooth_max};
 /// Stefan–Boltzmann constant σ \[W/(m² K⁴)\].
 pub const STEFAN_BOLTZMANN: f64 = 5.670374419e-8;
 
-/// Temperature floor used inside the property correlations [K]: keeps T^0.7, T^−0.55
+/// Temperature floor used inside the property correlations \[K\]: keeps T^0.7, T^−0.55
 /// finite and differentiable for any finite input (never active in an engine).
 const T_FLOOR_K: f64 = 100.0;
 
-/// Pressure floor used inside the correlations [Pa].
+/// Pressure floor used inside the correlations \[Pa\].
 const P_FLOOR_PA: f64 = 100.0;
 
 /// Sutherland's law for air: `μ = 1.458e-6 T^1.5 / (T + 110.4)` \[Pa s\], T \[K\]
@@ -164,7 +164,7 @@ impl Annand {
     }
 
     /// Radiation constant `c = c_other + (c_comb − c_other) w` \[W/(m² K⁴)\] for a
-    /// combustion weight `w` (1 while burning, 0 otherwise; clamped to \[0, 1\]) [-]: Annand's
+    /// combustion weight `w` (1 while burning, 0 otherwise; clamped to \[0, 1\]) \[-\]: Annand's
     /// c during combustion only (physics.md §6.1); the linear blend is the project's, so
     /// the engine may pass a smooth weight (e.g. a smoothstep of the burn rate) to avoid a
     /// jump in the heat flux at start/end of combustion.

@@ -30,7 +30,7 @@ pub struct Slider<S> {
 }
 
 impl CrankGeometry {
-    /// From bore, stroke, rod \[m\] and compression ratio CR [-]: V_c = V_d/(CR − 1) \[m³\]
+    /// From bore, stroke, rod \[m\] and compression ratio CR \[-\]: V_c = V_d/(CR − 1) \[m³\]
     /// (definition of CR, CR = (V_d + V_c)/V_c).
     pub fn new(bore: f64, stroke: f64, conrod: f64, compression_ratio: f64) -> Self {
         let vd = std::f64::consts::PI / 4.0 * bore * bore * stroke;

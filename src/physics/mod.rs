@@ -74,6 +74,11 @@ pub fn soft_clamp<S: Scalar>(x: S, lo: f64, hi: f64, w: f64) -> S {
     soft_ceil(soft_floor(x, lo, w), hi, w)
 }
 
+/// Half-width \[rad/s\] of the smoothed sign of a constant torque that opposes rotation
+/// (the brake's C1, the mean-fmep friction), for the implicit solver: at 1180 rpm the sign
+/// is 1 − 8e-6.
+pub const OPPOSING_TORQUE_SIGN_WIDTH_RAD_S: f64 = 0.5;
+
 /// Smooth sign `x / sqrt(x² + ε²)` [-]: odd, C∞, |value| < 1, equal to ±1 within
 /// `ε²/(2x²)` for |x| ≫ ε. Used to make friction and load torques oppose rotation
 /// while staying differentiable through ω = 0 (a true `signum` would make the
@@ -83,7 +88,7 @@ pub fn smooth_sign<S: Scalar>(x: S, eps: f64) -> S {
     x / (x * x + eps * eps).sqrt()
 }
 
-/// `x^n` for a real exponent `n > 0`, made safe at and below zero [unit of x to the n]:
+/// `x^n` for a real exponent `n > 0`, made safe at and below zero \[unit of x to the n\]:
 /// 0 for x ≤ 0; a linear fade `x · τ^(n−1)` for 0 < x < τ = 1e-30 (continuous with
 /// `x^n` at τ); `x^n` otherwise. num-dual's `powf` evaluates `x^(n−3)`, which is
 /// `inf` at x = 0 and gives NaN derivatives; this guard avoids that.

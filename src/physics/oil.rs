@@ -14,7 +14,7 @@ use crate::scalar::{Scalar, c};
 /// keeps μ finite for every finite input.
 const T_MIN_C: f64 = -40.0;
 
-/// Kelvin to degrees Celsius offset [K].
+/// Kelvin to degrees Celsius offset \[K\].
 const KELVIN_OFFSET: f64 = 273.15;
 
 /// Oil grades with tabulated Vogel constants (physics.md §8.1 and §8.2).

@@ -464,7 +464,7 @@ pub fn calibrate(
 pub const BOOST_DELAY_CYCLES: f64 = 12.0;
 /// Target of the dynamics stage: the 10→50 % test's final speed droop \[rpm\] (paper: ≈25).
 pub const FINAL_DROOP_RPM: f64 = 25.0;
-/// Brake fill time constants tried [s]: the boost delay is a whole number of cycles, not
+/// Brake fill time constants tried \[s\]: the boost delay is a whole number of cycles, not
 /// a smooth function, so it is searched on a grid rather than by LM.
 const BRAKE_TAU_GRID_S: [f64; 7] = [1.0, 1.5, 2.0, 2.5, 3.0, 3.5, 4.0];
 

@@ -43,7 +43,7 @@ pub struct CycleRecord {
     pub energy_rel_error: f64,
     /// Mean friction torque \[N m\].
     pub friction_torque_nm: f64,
-    /// Mean compressor corrected mass flow ṁ √(T01/T_ref)/(p01/p_ref) [kg/s]: the map's
+    /// Mean compressor corrected mass flow ṁ √(T01/T_ref)/(p01/p_ref) \[kg/s\]: the map's
     /// abscissa, so the cycle can be placed on the compressor map. ṁ is the mass the
     /// compressor delivered in the cycle over the cycle's duration (from `acc.mass_in`).
     pub compressor_flow_kg_s: f64,
@@ -150,7 +150,7 @@ pub struct Recorder {
     pub theta_origin: f64,
 }
 
-/// The first whole degree of the output grid strictly after a cycle's start `th` [rad]
+/// The first whole degree of the output grid strictly after a cycle's start `th` \[rad\]
 /// (returned in degrees). A grid angle within 1e-9 rad of the start is the boundary sample
 /// that closed the previous cycle (`observe` takes a grid angle up to 1e-9 rad past a step's
 /// end into that step), so it is not sampled again. Why not `ceil`: a start a few ulps below

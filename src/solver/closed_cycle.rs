@@ -39,7 +39,7 @@ pub struct ClosedCycleCase {
     pub wiebe_m: f64,
 }
 
-/// Wiebe heat-release rate dQ/dθ [J/rad]: Q_tot · a (m+1)/Δθ · ξ^m exp(−a ξ^(m+1)),
+/// Wiebe heat-release rate dQ/dθ \[J/rad\]: Q_tot · a (m+1)/Δθ · ξ^m exp(−a ξ^(m+1)),
 /// ξ = (θ − θ_0)/Δθ ∈ \[0, 1\] (Heywood 1988 eq. 9.23).
 pub fn wiebe_rate(case: &ClosedCycleCase, theta: f64) -> f64 {
     let dth = case.duration_deg.to_radians();

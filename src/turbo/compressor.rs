@@ -408,7 +408,7 @@ impl Compressor {
         std::array::from_fn(|q| pchip_local(&self.nu, i, |k| vals[k - first][q], nu))
     }
 
-    /// The line head at ν ≥ 0 from each line's value `head_of(k)` of h/ν² [-]: ν² times the
+    /// The line head at ν ≥ 0 from each line's value `head_of(k)` of h/ν² \[-\]: ν² times the
     /// lowest line's below ν₀, the top line's (unscaled) above ν = 1, ν² times their PCHIP in
     /// ν between, with `i()` = `locate(&self.nu, ν)` (called only there).
     /// [`Self::line_head`] and [`Self::line_head_on_grid`] differ only in where the lines'
@@ -630,7 +630,7 @@ impl Compressor {
     }
 
     /// Compressor operating point in physical quantities from shaft speed ω \[rad/s\], inlet
-    /// total state p01 \[Pa\], T01 \[K\], outlet pressure p02 \[Pa\], cp \[J/(kg K)\] and γ [-]:
+    /// total state p01 \[Pa\], T01 \[K\], outlet pressure p02 \[Pa\], cp \[J/(kg K)\] and γ \[-\]:
     /// corrected speed → [`Compressor::compressor_point`] → actual flow
     /// ([`Compressor::actual_mass_flow`]), T02 ([`compressor_outlet_temperature`]) and
     /// power ([`compressor_power`]; for ṁ < 0 the power is ṁ cp (T02 − T01) as well,
