@@ -639,8 +639,13 @@ fn run(cli: Cli) -> Result<ExitCode, String> {
             }
             let input = dieselsim::diagnose::load_model(model.as_deref())?;
             let data = dieselsim::measured::MeasuredData::load(&measured).map_err(|e| e.to_string())?;
+            dieselsim::diagnose::require_samples(&data, &measured.display().to_string())?;
             let vdata = match &validate {
-                Some(v) => Some(dieselsim::measured::MeasuredData::load(v).map_err(|e| e.to_string())?),
+                Some(v) => {
+                    let d = dieselsim::measured::MeasuredData::load(v).map_err(|e| e.to_string())?;
+                    dieselsim::diagnose::require_samples(&d, &v.display().to_string())?;
+                    Some(d)
+                }
                 None => None,
             };
             let opts = dieselsim::diagnose::DiagnoseOptions { solver: solver_options(&solver)?, ..Default::default() };

@@ -211,3 +211,36 @@ fn validate_outside_the_repository_says_what_to_pass() {
     assert!(!dir.join("v").exists(), "the output folder was made before the inputs were checked");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Measured data too short to diagnose (3 samples were accepted and given a verdict): one
+/// clear error naming the file, the count and the minimum, before any simulation.
+#[test]
+fn diagnose_rejects_data_too_short_to_estimate_its_noise() {
+    let dir = std::env::temp_dir().join(format!("dieselsim_short_{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("tmp dir");
+    let csv = dir.join("short.csv");
+    let mut text = String::from("t_s,speed_rpm,boost_bar\n");
+    for i in 0..10 {
+        text += &format!("{},{},{}\n", 0.01 * i as f64, 1180.0 - i as f64, 1.03);
+    }
+    std::fs::write(&csv, text).expect("write csv");
+    let scenario =
+        std::fs::read_to_string(common::repo_file("scenarios/diag_load_10_50_1180rpm.json")).expect("scenario");
+    std::fs::write(
+        dir.join("short.csv.json"),
+        format!("{{\"schema_version\": 1, \"scenario\": {scenario}, \"sensors\": {{}}}}"),
+    )
+    .expect("write sidecar");
+    let out = Command::new(env!("CARGO_BIN_EXE_dieselsim"))
+        .args(["diagnose", "--measured"])
+        .arg(&csv)
+        .arg("--out")
+        .arg(dir.join("d"))
+        .output()
+        .expect("binary runs");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success() && !stderr.contains("panicked"), "{stderr}");
+    assert!(stderr.contains("short.csv: 10 samples: diagnose needs at least 100"), "{stderr}");
+    assert!(!String::from_utf8_lossy(&out.stdout).contains("engine simulations"), "it diagnosed");
+    let _ = std::fs::remove_dir_all(&dir);
+}

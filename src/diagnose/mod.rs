@@ -108,6 +108,25 @@ pub struct Report {
 /// than √1.5 ≈ 1.22 times the noise.
 pub const UNEXPLAINED_REDUCED_CHI2: f64 = 1.5;
 
+/// Fewest samples `diagnose` accepts in the data it fits and in validation data. Why 100:
+/// each channel's noise σ is the MAD of its second differences, whose relative standard
+/// error is about 1.1/√m for m of them (11 % at 98), and without validation data the last
+/// 30 % (here 30 samples) is held out to measure the gain; with a handful of samples both
+/// would be noise (3 samples were accepted and gave a verdict).
+pub const MIN_DIAGNOSE_SAMPLES: usize = 100;
+
+/// `Err` naming `what` when `data` has fewer than [`MIN_DIAGNOSE_SAMPLES`] samples.
+pub fn require_samples(data: &MeasuredData, what: &str) -> Result<(), String> {
+    let n = data.t_s.len();
+    if n < MIN_DIAGNOSE_SAMPLES {
+        return Err(format!(
+            "{what}: {n} samples: diagnose needs at least {MIN_DIAGNOSE_SAMPLES} (the noise of every \
+             channel is estimated from its second differences, and 30 % is held out for the gain)"
+        ));
+    }
+    Ok(())
+}
+
 /// Noise σ per channel estimated from the data (floored by the stated resolution).
 pub fn noise_of(data: &MeasuredData) -> Vec<f64> {
     data.channels
@@ -218,6 +237,10 @@ pub fn diagnose(
     validate: Option<&MeasuredData>,
     opts: &DiagnoseOptions,
 ) -> Result<Diagnosis, String> {
+    require_samples(measured, "measured data")?;
+    if let Some(v) = validate {
+        require_samples(v, "validation data")?;
+    }
     let t0 = std::time::Instant::now();
     let ev = Evaluator::new(model.dir.clone(), opts.solver.clone());
     let n = measured.t_s.len();
