@@ -229,11 +229,39 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
     },
+    /// Single-zone apparent heat release of a pressure-only trace (ensemble mean): net, wall
+    /// (Woschni) and gross release, CA10/50/90, gross IMEP and the fuel-energy closure.
+    HeatRelease {
+        /// Pressure model (geometry, IVC temperature, wall heat transfer; its
+        /// pressure_tdc_offset / pressure_pegging_offset blocks are applied, as in a
+        /// diagnosis's extended_model.json).
+        #[arg(long)]
+        model: PathBuf,
+        /// Pressure-only CSV (`cycle,crank_deg,p_cyl1_bar`) with its sidecar.
+        #[arg(long)]
+        measured: PathBuf,
+        /// TDC phasing correction [deg] (recorded p(θ) = true p(θ + offset)); overrides the model's.
+        #[arg(long, allow_negative_numbers = true)]
+        tdc_offset_deg: Option<f64>,
+        /// Pegging correction [bar] (recorded = true + offset); overrides the model's.
+        #[arg(long, allow_negative_numbers = true)]
+        pegging_offset_bar: Option<f64>,
+        /// Half-width of the Savitzky–Golay derivative filter [deg] (default 1).
+        #[arg(long)]
+        smooth_deg: Option<f64>,
+        /// Output folder: heat_release.csv, heat_release.json.
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// Convert the Yanmar L100V pressure file (tab-separated, crank angle + 60 cycles) into the
     /// pressure-only format `cycle,crank_deg,p_cyl1_bar` with its sidecar.
     ImportYanmar {
         /// The Yanmar text file (e.g. $DIESELSIM_DATA/yanmar_l100v/YanmarL100vMotoringv2014.txt).
         txt: PathBuf,
+        /// The file is the fired point (18.0NM_DME_ULSD_18ESRRaw.txt): the sidecar gets
+        /// motored: false, the injection angle and the fuels of the operating-point sheet.
+        #[arg(long)]
+        fired: bool,
         /// Output CSV.
         #[arg(long)]
         out: PathBuf,
@@ -657,9 +685,21 @@ fn run(cli: Cli) -> Result<ExitCode, String> {
             println!("wrote {}", out.display());
             Ok(ExitCode::SUCCESS)
         }
-        Command::ImportYanmar { txt, out, first_cycle, cycles } => {
+        Command::ImportYanmar { txt, fired, out, first_cycle, cycles } => {
             writable_file_dir(&out)?;
-            println!("{}", dieselsim::pressure::import_cli(&txt, &out, first_cycle, cycles)?);
+            let kind =
+                if fired { dieselsim::pressure::YanmarTrace::Fired } else { dieselsim::pressure::YanmarTrace::Motored };
+            println!("{}", dieselsim::pressure::import_cli(&txt, &out, first_cycle, cycles, kind)?);
+            Ok(ExitCode::SUCCESS)
+        }
+        Command::HeatRelease { model, measured, tdc_offset_deg, pegging_offset_bar, smooth_deg, out } => {
+            writable_dir(&out)?;
+            let ov = dieselsim::pressure::heat_release::Overrides {
+                tdc_offset_deg,
+                pegging_offset_bar,
+                derivative_half_width_deg: smooth_deg,
+            };
+            println!("{}", dieselsim::pressure::heat_release::run_cli(&model, &measured, ov, &out)?);
             Ok(ExitCode::SUCCESS)
         }
         Command::Plot { dir, model } => {

@@ -244,3 +244,75 @@ fn diagnose_rejects_data_too_short_to_estimate_its_noise() {
     assert!(!String::from_utf8_lossy(&out.stdout).contains("engine simulations"), "it diagnosed");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A pressure-only trace of two cycles (a polytropic compression and expansion peaking near
+/// 55 bar) with a sidecar saying `motored` and, with `fuels`, an injection angle and a fuel.
+fn pressure_trace(dir: &std::path::Path, name: &str, motored: bool, fuels: bool) -> std::path::PathBuf {
+    let g = dieselsim::physics::kinematics::CrankGeometry::new(0.086, 0.075, 0.118, 21.2);
+    let v0 = g.volume(std::f64::consts::PI);
+    let mut text = String::from("cycle,crank_deg,p_cyl1_bar\n");
+    for c in 1..=2 {
+        for i in 0..3599 {
+            let th = -179.8 + 0.2 * i as f64;
+            let p = 1.0 * (v0 / g.volume(th.to_radians())).powf(1.33);
+            text += &format!("{c},{th:.1},{p:.5}\n");
+        }
+    }
+    let csv = dir.join(format!("{name}.csv"));
+    std::fs::write(&csv, text).expect("write csv");
+    let fuel = if fuels {
+        r#", "injection_deg_atdc": -9.6, "fuels": [{"name": "diesel", "mass_flow_g_s": 0.19, "lhv_mj_per_kg": 42.5}]"#
+    } else {
+        ""
+    };
+    let side = format!(
+        r#"{{"schema_version": 1, "engine": "test", "source": "synthetic", "motored": {motored}, "speed_rpm": 1800.0, "intake_pressure_bar": 1.0, "intake_temperature_k": null, "wall_temperature_k": null, "sensor_noise_bar": null, "sensor_resolution_bar": null{fuel}}}"#
+    );
+    std::fs::write(dir.join(format!("{name}.csv.json")), side).expect("write sidecar");
+    csv
+}
+
+fn dieselsim_cli(args: &[&std::ffi::OsStr]) -> (bool, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_dieselsim")).args(args).output().expect("binary runs");
+    (out.status.success(), String::from_utf8_lossy(&out.stdout).into(), String::from_utf8_lossy(&out.stderr).into())
+}
+
+/// A fired trace given to the motored closed-cycle diagnosis, a sidecar that calls a trace
+/// with fuels motored, and a zero-width derivative filter: each one clear error.
+#[test]
+fn fired_traces_and_bad_heat_release_options_are_named() {
+    let dir = std::env::temp_dir().join(format!("dieselsim_hr_bad_{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("tmp dir");
+    let model = common::repo_file("models/yanmar_l100v.json");
+    let fired = pressure_trace(&dir, "fired", false, true);
+    let os = |s: &str| std::ffi::OsString::from(s);
+    let (ok, _, err) = dieselsim_cli(&[
+        &os("diagnose"),
+        &os("--model"),
+        model.as_os_str(),
+        &os("--measured"),
+        fired.as_os_str(),
+        &os("--out"),
+        dir.join("d").as_os_str(),
+    ]);
+    assert!(!ok && !err.contains("panicked"), "{err}");
+    assert!(err.contains("a fired trace") && err.contains("dieselsim heat-release"), "{err}");
+    let hr = |extra: &[&str], file: &std::path::Path| {
+        let mut a: Vec<std::ffi::OsString> = vec![os("heat-release"), os("--model"), model.clone().into()];
+        a.extend([os("--measured"), file.into(), os("--out"), dir.join("h").into()]);
+        a.extend(extra.iter().map(|s| os(s)));
+        let r: Vec<&std::ffi::OsStr> = a.iter().map(|s| s.as_os_str()).collect();
+        dieselsim_cli(&r)
+    };
+    let (ok, out, err) = hr(&[], &fired);
+    assert!(ok, "{err}");
+    assert!(out.contains("burn / fuel energy"), "{out}");
+    let (ok, _, err) = hr(&["--smooth-deg", "0"], &fired);
+    assert!(!ok && err.contains("--smooth-deg: 0 is out of range"), "{err}");
+    let (ok, _, err) = hr(&["--tdc-offset-deg", "-40"], &fired);
+    assert!(!ok && err.contains("--tdc-offset-deg: -40 is out of range"), "{err}");
+    let contradictory = pressure_trace(&dir, "contradictory", true, true);
+    let (ok, _, err) = hr(&[], &contradictory);
+    assert!(!ok && err.contains("motored") && err.contains("expected false for a fired trace"), "{err}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -13,7 +13,7 @@ use dieselsim::pressure::closed::{ClosedMotoredCase, solve_closed_motored};
 use dieselsim::pressure::data::{PressureData, TestInputs};
 use dieselsim::pressure::diagnose::PressureReport;
 use dieselsim::pressure::model::{MechValues, PRESSURE_MECHANISMS, load_pressure_model};
-use dieselsim::pressure::{diagnose_pressure, import_yanmar_txt, load_pressure_csv};
+use dieselsim::pressure::{YanmarTrace, diagnose_pressure, import_yanmar_txt, load_pressure_csv};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng as StdRng;
 use rand_distr::{Distribution, Normal};
@@ -45,6 +45,8 @@ fn inputs() -> TestInputs {
         wall_temperature_k: None,
         sensor_noise_bar: None,
         sensor_resolution_bar: Some(RESOLUTION_BAR),
+        injection_deg_atdc: None,
+        fuels: Vec::new(),
         notes: vec![],
     }
 }
@@ -245,7 +247,7 @@ fn yanmar() -> Option<PathBuf> {
 #[test]
 fn yanmar_import_reproduces_the_readme_numbers() {
     let Some(path) = yanmar() else { return };
-    let d = import_yanmar_txt(&path).unwrap();
+    let d = import_yanmar_txt(&path, YanmarTrace::Motored).unwrap();
     assert_eq!(d.n_cycles(), 60);
     assert_eq!(d.crank_deg.len(), 3599, "3600 rows less the pegging row");
     assert_eq!((d.crank_deg[0], *d.crank_deg.last().unwrap()), (-179.8, 539.8));
@@ -273,8 +275,8 @@ fn yanmar_diagnosis_cycles_1_30_validated_on_31_60() {
     let Some(path) = yanmar() else { return };
     let dir = out_dir("yanmar");
     let (fit, val) = (dir.join("fit.csv"), dir.join("val.csv"));
-    println!("{}", dieselsim::pressure::import_cli(&path, &fit, 1, 30).unwrap());
-    println!("{}", dieselsim::pressure::import_cli(&path, &val, 31, 30).unwrap());
+    println!("{}", dieselsim::pressure::import_cli(&path, &fit, 1, 30, YanmarTrace::Motored).unwrap());
+    println!("{}", dieselsim::pressure::import_cli(&path, &val, 31, 30, YanmarTrace::Motored).unwrap());
     let out = dir.join("out");
     let t = std::time::Instant::now();
     let summary = dieselsim::pressure::run_diagnose_cli(&model_path(), &fit, Some(&val), &out).unwrap();

@@ -45,9 +45,40 @@ pub struct TestInputs {
     pub sensor_noise_bar: Option<f64>,
     /// Smallest pressure step the acquisition resolves \[bar\], if known.
     pub sensor_resolution_bar: Option<f64>,
+    /// Start of injection \[° ATDC\], if fired and known (where the heat-release analysis
+    /// switches on Woschni's combustion term).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub injection_deg_atdc: Option<f64>,
+    /// Fuels burned in the test (empty when motored or not known).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub fuels: Vec<FuelFlow>,
     /// Free-text notes (how each value was obtained).
     #[serde(default)]
     pub notes: Vec<String>,
+}
+
+/// One fuel of a fired test: its mass flow and lower heating value.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FuelFlow {
+    /// Name, free text.
+    pub name: String,
+    /// Mass flow \[g/s\].
+    pub mass_flow_g_s: f64,
+    /// Lower heating value \[MJ/kg\].
+    pub lhv_mj_per_kg: f64,
+}
+
+impl TestInputs {
+    /// Fuel energy supplied per cycle of a 4-stroke engine \[J\]: Σ ṁ_i LHV_i · 120/n
+    /// (n \[rpm\]); `None` without fuels.
+    pub fn fuel_energy_per_cycle_j(&self) -> Option<f64> {
+        if self.fuels.is_empty() {
+            return None;
+        }
+        let per_s: f64 = self.fuels.iter().map(|f| f.mass_flow_g_s * 1e-3 * f.lhv_mj_per_kg * 1e6).sum();
+        Some(per_s * 120.0 / self.speed_rpm)
+    }
 }
 
 /// Cycles of cylinder pressure on one crank-angle grid.
@@ -237,6 +268,8 @@ mod tests {
             wall_temperature_k: None,
             sensor_noise_bar: None,
             sensor_resolution_bar: None,
+            injection_deg_atdc: None,
+            fuels: Vec::new(),
             notes: vec![],
         }
     }

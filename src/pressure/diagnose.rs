@@ -423,6 +423,17 @@ pub fn diagnose_pressure(
     diagnose_pressure_with(model_path, measured, validate, out_dir, &DiagnoseOptions::default())
 }
 
+/// The closed-cycle model has no combustion: a fired trace is an error that says what to use.
+fn require_motored(d: &PressureData, path: &Path) -> Result<(), PressureError> {
+    if d.inputs.motored {
+        return Ok(());
+    }
+    Err(PressureError::Analysis(format!(
+        "{}: a fired trace (its sidecar says motored: false), but the closed-cycle model simulates motored traces only: analyse it with `dieselsim heat-release`",
+        path.display()
+    )))
+}
+
 /// [`diagnose_pressure`] with options.
 pub fn diagnose_pressure_with(
     model_path: &Path,
@@ -433,9 +444,11 @@ pub fn diagnose_pressure_with(
 ) -> Result<PressureReport, PressureError> {
     let model = load_pressure_model(model_path)?;
     let data = load_pressure_csv(measured)?;
+    require_motored(&data, measured)?;
     let (fit, val, val_name) = match validate {
         Some(v) => {
             let val = load_pressure_csv(v)?;
+            require_motored(&val, v)?;
             same_grid(&data, &val, &v.display().to_string())?;
             (data, val, v.display().to_string())
         }

@@ -4,7 +4,7 @@
 //! bar. The first row holds one constant pegging value in every cycle column; it is not a
 //! sample and is dropped (its value is kept in the notes).
 
-use super::data::{PressureData, TestInputs};
+use super::data::{FuelFlow, PressureData, TestInputs};
 use super::error::PressureError;
 use std::path::Path;
 
@@ -14,6 +14,31 @@ pub const YANMAR_SPEED_RPM: f64 = 1799.90256;
 /// Intake pressure of the Yanmar test \[bar\] (sheet: 101325 Pa).
 pub const YANMAR_INTAKE_BAR: f64 = 1.01325;
 
+/// The fired point of the Yanmar test (operating-point sheet `Input Required for HR2022.xlsx`,
+/// data README): start of injection \[° ATDC\], ULSD injected \[g/s\], DME added with the
+/// intake air \[g/s\].
+pub const YANMAR_FIRED_SOI_DEG: f64 = -9.6;
+/// ULSD mass flow of the fired point \[g/s\] (sheet: 1.93256e-4 kg/s).
+pub const YANMAR_FIRED_DIESEL_G_S: f64 = 0.193256;
+/// DME mass flow of the fired point \[g/s\] (sheet: 6.5004e-5 kg/s).
+pub const YANMAR_FIRED_DME_G_S: f64 = 0.065004;
+/// Lower heating values \[MJ/kg\], not in the sheet: diesel 42.5 and DME 27.6 (Arcoumanis et
+/// al. 2008, Fuel 87:1014, Table 1; quoted DME values range 27.6–28.9 MJ/kg, which moves
+/// the fuel energy per cycle by ±0.8 %).
+pub const LHV_DIESEL_MJ_KG: f64 = 42.5;
+/// See [`LHV_DIESEL_MJ_KG`].
+pub const LHV_DME_MJ_KG: f64 = 27.6;
+
+/// Which Yanmar file is imported: the motoring file, or the fired point (18 N m, ULSD with
+/// DME assist), whose sidecar then carries the injection angle and the fuels.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum YanmarTrace {
+    /// `YanmarL100vMotoringv2014.txt`.
+    Motored,
+    /// `18.0NM_DME_ULSD_18ESRRaw.txt`.
+    Fired,
+}
+
 /// Read a Yanmar-layout text file into [`PressureData`] (cycles numbered 1, 2, … by column).
 ///
 /// Checks: every row has the same number of fields, every field is a finite number, the
@@ -21,18 +46,18 @@ pub const YANMAR_INTAKE_BAR: f64 = 1.01325;
 /// those of the data README (speed, intake pressure); the wall and intake temperatures and
 /// the sensor noise are not known (`null`); the resolution is estimated from the data (the
 /// most frequent step between distinct pressure values).
-pub fn import_yanmar_txt(path: &Path) -> Result<PressureData, PressureError> {
+pub fn import_yanmar_txt(path: &Path, kind: YanmarTrace) -> Result<PressureData, PressureError> {
     let file = path.display().to_string();
     let text = std::fs::read_to_string(path).map_err(|e| PressureError::Io {
         path: file.clone(),
         action: "cannot read",
         source: e,
     })?;
-    parse_yanmar_txt(&text, &file)
+    parse_yanmar_txt(&text, &file, kind)
 }
 
 /// Parse Yanmar-layout text (see [`import_yanmar_txt`]); `file` names it in errors.
-pub fn parse_yanmar_txt(text: &str, file: &str) -> Result<PressureData, PressureError> {
+pub fn parse_yanmar_txt(text: &str, file: &str, kind: YanmarTrace) -> Result<PressureData, PressureError> {
     let mut rows: Vec<(usize, Vec<f64>)> = Vec::new();
     let mut width = None;
     for (k, line) in text.lines().enumerate() {
@@ -76,9 +101,17 @@ pub fn parse_yanmar_txt(text: &str, file: &str) -> Result<PressureData, Pressure
         return Err(PressureError::data(file, None, None, format!("{} rows", rows.len()), "at least 4 crank angles"));
     }
     let n_cyc = rows[0].1.len() - 1;
+    let fired = kind == YanmarTrace::Fired;
     let mut notes = vec![
-        "imported by dieselsim::pressure::import_yanmar_txt from the Yanmar L100V motoring file of C. Depcik's heat-release package (depcik/heat-release, GPL-3.0)".to_string(),
-        "speed_rpm: the motoring file states no speed; the fired point's 1799.9 rpm (operating-point sheet) is the best estimate".to_string(),
+        format!(
+            "imported by dieselsim::pressure::import_yanmar_txt from the Yanmar L100V {} file of C. Depcik's heat-release package (depcik/heat-release, GPL-3.0)",
+            if fired { "fired (18 N m, ULSD with DME assist)" } else { "motoring" }
+        ),
+        if fired {
+            "speed_rpm, injection_deg_atdc and the fuel mass flows from the operating-point sheet; lower heating values from Arcoumanis et al. 2008 (not in the sheet); the sheet's combustion efficiency is 0.9799".to_string()
+        } else {
+            "speed_rpm: the motoring file states no speed; the fired point's 1799.9 rpm (operating-point sheet) is the best estimate".to_string()
+        },
         "intake_pressure_bar: 101325 Pa from the operating-point sheet".to_string(),
         "intake and wall temperatures not measured (the sheet's 400 K wall temperature is its default)".to_string(),
     ];
@@ -135,15 +168,35 @@ pub fn parse_yanmar_txt(text: &str, file: &str) -> Result<PressureData, Pressure
     }
     let inputs = TestInputs {
         schema_version: 1,
-        engine: "Yanmar L100V, single-cylinder 4-stroke DI diesel, motored".into(),
-        source: "C. Depcik, depcik/heat-release (GPL-3.0), YanmarL100vMotoringv2014.txt".into(),
-        motored: true,
+        engine: if fired {
+            "Yanmar L100V, single-cylinder 4-stroke DI diesel, fired at 18 N m (ULSD with DME assist)".into()
+        } else {
+            "Yanmar L100V, single-cylinder 4-stroke DI diesel, motored".into()
+        },
+        source: format!(
+            "C. Depcik, depcik/heat-release (GPL-3.0), {}",
+            Path::new(file).file_name().map_or(file.into(), |n| n.to_string_lossy())
+        ),
+        motored: !fired,
         speed_rpm: YANMAR_SPEED_RPM,
         intake_pressure_bar: YANMAR_INTAKE_BAR,
         intake_temperature_k: None,
         wall_temperature_k: None,
         sensor_noise_bar: None,
         sensor_resolution_bar: resolution,
+        injection_deg_atdc: fired.then_some(YANMAR_FIRED_SOI_DEG),
+        fuels: if fired {
+            vec![
+                FuelFlow {
+                    name: "ULSD".into(),
+                    mass_flow_g_s: YANMAR_FIRED_DIESEL_G_S,
+                    lhv_mj_per_kg: LHV_DIESEL_MJ_KG,
+                },
+                FuelFlow { name: "DME".into(), mass_flow_g_s: YANMAR_FIRED_DME_G_S, lhv_mj_per_kg: LHV_DME_MJ_KG },
+            ]
+        } else {
+            Vec::new()
+        },
         notes,
     };
     Ok(PressureData { crank_deg, cycle_ids: (1..=n_cyc as u32).collect(), p_bar, inputs })
@@ -181,8 +234,14 @@ pub fn estimate_resolution(p_bar: &[Vec<f64>]) -> Option<f64> {
 /// Import a Yanmar-layout file and write cycles `first_cycle ..= first_cycle + n_cycles − 1`
 /// to `out_csv` (and its sidecar). Returns a one-paragraph summary for the command line
 /// (`dieselsim import-yanmar`).
-pub fn import_cli(txt: &Path, out_csv: &Path, first_cycle: u32, n_cycles: usize) -> Result<String, String> {
-    let all = import_yanmar_txt(txt).map_err(|e| e.to_string())?;
+pub fn import_cli(
+    txt: &Path,
+    out_csv: &Path,
+    first_cycle: u32,
+    n_cycles: usize,
+    kind: YanmarTrace,
+) -> Result<String, String> {
+    let all = import_yanmar_txt(txt, kind).map_err(|e| e.to_string())?;
     let part = all.select_cycles(first_cycle, n_cycles).map_err(|e| e.to_string())?;
     if let Some(dir) = out_csv.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).map_err(|e| format!("{}: cannot create: {e}", dir.display()))?;
@@ -225,7 +284,7 @@ mod tests {
 
     #[test]
     fn small_file_imports_and_round_trips_through_the_csv_format() {
-        let d = parse_yanmar_txt(&small(), "s.txt").unwrap();
+        let d = parse_yanmar_txt(&small(), "s.txt", YanmarTrace::Motored).unwrap();
         assert_eq!(d.n_cycles(), 3);
         assert_eq!(d.crank_deg.len(), 6, "pegging row dropped");
         assert_eq!(d.crank_deg[0], -179.8);
@@ -245,17 +304,20 @@ mod tests {
     #[test]
     fn ragged_rows_and_bad_numbers_are_rejected_with_line_and_column() {
         let s = small().replacen("\t2.10000", "", 1);
-        match parse_yanmar_txt(&s, "s.txt") {
+        match parse_yanmar_txt(&s, "s.txt", YanmarTrace::Motored) {
             Err(PressureError::Data { line: Some(2), .. }) => {}
             other => panic!("{other:?}"),
         }
         let s = small().replacen("2.10000", "abc", 1);
-        match parse_yanmar_txt(&s, "s.txt") {
+        match parse_yanmar_txt(&s, "s.txt", YanmarTrace::Motored) {
             Err(PressureError::Data { line: Some(2), column: Some(c), .. }) => assert!(c.contains("cycle 2"), "{c}"),
             other => panic!("{other:?}"),
         }
         let s = small().replacen("-179.40000", "-179.30000", 1);
-        assert!(matches!(parse_yanmar_txt(&s, "s.txt"), Err(PressureError::Data { line: Some(4), .. })));
+        assert!(matches!(
+            parse_yanmar_txt(&s, "s.txt", YanmarTrace::Motored),
+            Err(PressureError::Data { line: Some(4), .. })
+        ));
     }
 
     #[test]

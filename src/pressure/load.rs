@@ -67,6 +67,19 @@ pub fn validate_inputs(t: &TestInputs) -> Vec<Issue> {
     if let Some(x) = t.sensor_resolution_bar {
         range("sensor_resolution_bar", x, 0.0, 5.0, "a resolution in bar");
     }
+    if let Some(x) = t.injection_deg_atdc {
+        range("injection_deg_atdc", x, -90.0, 60.0, "a start of injection in ° ATDC");
+    }
+    for (i, f) in t.fuels.iter().enumerate() {
+        range(&format!("fuels[{i}].mass_flow_g_s"), f.mass_flow_g_s, 0.0, 1000.0, "a fuel mass flow in g/s");
+        range(&format!("fuels[{i}].lhv_mj_per_kg"), f.lhv_mj_per_kg, 5.0, 130.0, "a lower heating value in MJ/kg");
+    }
+    if t.motored && (t.injection_deg_atdc.is_some() || !t.fuels.is_empty()) {
+        v.push(Issue {
+            path: "motored".into(),
+            message: "true, but the sidecar gives an injection angle or fuels: expected false for a fired trace".into(),
+        });
+    }
     if t.schema_version != 1 {
         v.push(Issue {
             path: "schema_version".into(),
@@ -280,6 +293,8 @@ mod tests {
             wall_temperature_k: Some(400.0),
             sensor_noise_bar: None,
             sensor_resolution_bar: None,
+            injection_deg_atdc: None,
+            fuels: Vec::new(),
             notes: vec![],
         }
     }

@@ -10,11 +10,13 @@
 //! * [`metrics`]: the engine researcher's numbers (peak, loss angle, polytropic exponents,
 //!   where the residual sits); [`diagnose`]: fits and forward selection by BIC;
 //!   [`report`]: `report.md`, `report.json`, `extended_model.json`, `pressure_fit.svg`.
+//! * [`heat_release`]: the single-zone apparent heat release of a (fired) trace.
 
 pub mod closed;
 pub mod data;
 pub mod diagnose;
 pub mod error;
+pub mod heat_release;
 pub mod import;
 pub mod load;
 pub mod metrics;
@@ -24,6 +26,6 @@ pub mod report;
 pub use data::{PressureData, TestInputs};
 pub use diagnose::{PressureReport, diagnose_pressure, run_diagnose_cli};
 pub use error::PressureError;
-pub use import::{import_cli, import_yanmar_txt};
+pub use import::{YanmarTrace, import_cli, import_yanmar_txt};
 pub use load::load_pressure_csv;
 pub use model::{PressureModel, load_pressure_model};
