@@ -307,6 +307,11 @@ fn fired_traces_and_bad_heat_release_options_are_named() {
     let (ok, out, err) = hr(&[], &fired);
     assert!(ok, "{err}");
     assert!(out.contains("burn / fuel energy"), "{out}");
+    // Its figure, both formats.
+    let png = std::fs::read(dir.join("h/heat_release.png")).expect("png written");
+    assert!(png.starts_with(b"\x89PNG"), "not a PNG");
+    let svg = std::fs::read_to_string(dir.join("h/heat_release.svg")).expect("svg written");
+    assert!(svg.contains("<svg") && svg.contains("cumulative release"), "svg without its panels");
     let (ok, _, err) = hr(&["--smooth-deg", "0"], &fired);
     assert!(!ok && err.contains("--smooth-deg: 0 is out of range"), "{err}");
     let (ok, _, err) = hr(&["--tdc-offset-deg", "-40"], &fired);

@@ -1,7 +1,8 @@
 //! Figures of a run in the style of the source papers (`dieselsim plot DIR`), each as PNG
 //! and SVG: the transient's stacked time histories ([`transient`]), cylinder 1's p–V
 //! diagram of the first and last transient cycles ([`pv`]) and the compressor map with the
-//! transient's operating trajectory ([`compressor_map`]).
+//! transient's operating trajectory ([`compressor_map`]); and the heat-release figure of
+//! `dieselsim heat-release` ([`heat_release`]).
 //!
 //! Text: PNG rendering needs glyphs, and a fresh CI machine may have no system fonts and no
 //! fontconfig headers. So plotters is built with its `ab_glyph` rasteriser (no `ttf`/
@@ -11,6 +12,7 @@
 //! crate encodes; this keeps the heavier `image` crate out and needs no SVG rasteriser.
 
 pub mod compressor_map;
+pub mod heat_release;
 pub mod pv;
 pub mod table;
 pub mod transient;

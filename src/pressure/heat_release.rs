@@ -334,7 +334,8 @@ pub struct Overrides {
 /// `model`, its measurement mechanisms (`pressure_tdc_offset`, `pressure_pegging_offset`, as
 /// an extended model of `diagnose` carries them) and engine mechanisms
 /// (`effective_compression_ratio`, `heat_transfer_scale`) applied unless overridden; write
-/// `heat_release.csv` and `heat_release.json` to `out`. Returns the summary text.
+/// `heat_release.csv`, `heat_release.json` and the figure `heat_release.svg`/`.png` to `out`.
+/// Returns the summary text.
 pub fn run_cli(
     model: &std::path::Path,
     measured: &std::path::Path,
@@ -401,6 +402,19 @@ pub fn run_cli(
         summary,
     };
     write_outputs(&tr, &report, out)?;
+    let fig = crate::figures::heat_release::HeatReleaseFigure {
+        title: format!(
+            "apparent heat release: {} ({} cycles), TDC {:+.2}°, pegging {:+.3} bar",
+            measured.file_name().map_or(report.measured_file.clone(), |n| n.to_string_lossy().into_owned()),
+            report.n_cycles,
+            report.tdc_offset_deg,
+            report.pegging_offset_bar
+        ),
+        trace: tr,
+        summary: report.summary.clone(),
+        fired: !report.motored,
+    };
+    crate::figures::write_figure(&fig, out, "heat_release").map_err(|e| e.to_string())?;
     Ok(summary_text(&report, out))
 }
 
@@ -486,7 +500,7 @@ pub fn summary_text(r: &HeatReleaseReport, out: &std::path::Path) -> String {
     if let (Some(f), Some(c)) = (r.fuel_energy_j, r.burn_over_fuel_energy) {
         t += &format!("  fuel energy supplied {f:.1} J per cycle: burn / fuel energy {c:.3}\n");
     }
-    t += &format!("wrote {}/heat_release.csv and heat_release.json", out.display());
+    t += &format!("wrote {}/heat_release.csv, heat_release.json, heat_release.svg and heat_release.png", out.display());
     t
 }
 
