@@ -172,3 +172,76 @@ fn every_mechanism_parameter_set_to_an_extreme_is_rejected_cleanly_or_runs() {
     assert!(n > 100, "only {n} cases");
     assert!(problems.is_empty(), "{} of {n}:\n{}", problems.len(), problems.join("\n"));
 }
+
+/// The pressure-only files: every field of the Yanmar pressure model (with every pressure
+/// mechanism on but blowby, which the heat-release analysis refuses) and of a fired trace's
+/// sidecar, set in turn to the extremes; `dieselsim heat-release` must reject each with a short
+/// message or analyse it, never panic. (The closed-cycle diagnosis reads the same two loaders.)
+#[test]
+fn every_pressure_model_and_sidecar_field_set_to_an_extreme_is_rejected_cleanly_or_analysed() {
+    use dieselsim::pressure::heat_release::{Overrides, run_cli};
+    let dir = std::env::temp_dir().join(format!("dieselsim_fuzz_pressure_{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("tmp dir");
+    // A fired-looking trace: two cycles of a polytropic compression and expansion.
+    let g = dieselsim::physics::kinematics::CrankGeometry::new(0.086, 0.075, 0.118, 21.2);
+    let v0 = g.volume(std::f64::consts::PI);
+    let mut csv = String::from("cycle,crank_deg,p_cyl1_bar\n");
+    for c in 1..=2 {
+        for i in 0..3599 {
+            let th = -179.8 + 0.2 * i as f64;
+            csv += &format!("{c},{th:.1},{:.5}\n", (v0 / g.volume(th.to_radians())).powf(1.33));
+        }
+    }
+    let sidecar = serde_json::json!({
+        "schema_version": 1, "engine": "test", "source": "synthetic", "motored": false,
+        "speed_rpm": 1800.0, "intake_pressure_bar": 1.0, "intake_temperature_k": 300.0,
+        "wall_temperature_k": 420.0, "sensor_noise_bar": 0.1, "sensor_resolution_bar": 0.006,
+        "injection_deg_atdc": -9.6,
+        "fuels": [{ "name": "diesel", "mass_flow_g_s": 0.19, "lhv_mj_per_kg": 42.5 }],
+        "notes": ["n"]
+    });
+    let mut model = read("models/yanmar_l100v.json");
+    model["mechanisms"] = serde_json::json!({
+        "heat_transfer_scale": { "scale": 1.2 },
+        "effective_compression_ratio": { "delta": 0.5 },
+        "pressure_tdc_offset": { "offset_deg": 0.5 },
+        "pressure_pegging_offset": { "offset_bar": 0.1 }
+    });
+    let analyse = |model_text: &str, side_text: &str, k: usize| -> Result<(), String> {
+        let case = dir.join(format!("c{k}"));
+        std::fs::create_dir_all(&case).map_err(|e| e.to_string())?;
+        let (m, d) = (case.join("m.json"), case.join("p.csv"));
+        std::fs::write(&m, model_text).map_err(|e| e.to_string())?;
+        std::fs::write(&d, &csv).map_err(|e| e.to_string())?;
+        std::fs::write(case.join("p.csv.json"), side_text).map_err(|e| e.to_string())?;
+        let r = catch_unwind(AssertUnwindSafe(|| run_cli(&m, &d, Overrides::default(), &case)));
+        let _ = std::fs::remove_dir_all(&case);
+        match r {
+            Ok(Ok(_)) => Ok(()),
+            // One line per problem (after the file's name), each short.
+            Ok(Err(e)) if e.lines().all(|l| l.len() < 250) => Ok(()),
+            Ok(Err(e)) => Err(format!("a line over 250 characters: {e}")),
+            Err(_) => Err("panicked".into()),
+        }
+    };
+    let (mt, st) = (model.to_string(), sidecar.to_string());
+    assert_eq!(analyse(&mt, &st, 0), Ok(()), "the base case must be valid");
+    let mut problems = Vec::new();
+    let mut n = 0;
+    for (ptr, v, text) in cases(&model) {
+        n += 1;
+        if let Err(e) = analyse(&text, &st, n) {
+            problems.push(format!("pressure model {ptr} = {v}: {e}"));
+        }
+    }
+    for (ptr, v, text) in cases(&sidecar) {
+        n += 1;
+        if let Err(e) = analyse(&mt, &text, n) {
+            problems.push(format!("sidecar {ptr} = {v}: {e}"));
+        }
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+    eprintln!("{n} mutated pressure inputs checked");
+    assert!(n > 100, "only {n} cases");
+    assert!(problems.is_empty(), "{} of {n}:\n{}", problems.len(), problems.join("\n"));
+}

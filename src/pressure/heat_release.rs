@@ -290,7 +290,7 @@ pub struct HeatReleaseReport {
     pub motored: bool,
     /// Speed \[rpm\] (sidecar).
     pub speed_rpm: f64,
-    /// Temperature at IVC \[K\] (model) and wall temperature \[K\] with its source.
+    /// Temperature at IVC \[K\] (the model's estimate).
     pub t_ivc_k: f64,
     /// Wall temperature \[K\].
     pub t_wall_k: f64,

@@ -302,7 +302,7 @@ pub fn validate_pressure_model(m: &PressureModel) -> Vec<Issue> {
         push(
             &mut is,
             "mechanisms.effective_compression_ratio.delta",
-            format!("{} makes the compression ratio {}: expected above 4", v[2], e.compression_ratio + v[2]),
+            format!("{} makes the compression ratio {}: expected above 4", Num(v[2]), Num(e.compression_ratio + v[2])),
         );
     }
     is
