@@ -249,7 +249,7 @@ enum Command {
         /// Half-width of the Savitzky–Golay derivative filter [deg] (default 1).
         #[arg(long)]
         smooth_deg: Option<f64>,
-        /// Output folder: heat_release.csv, heat_release.json.
+        /// Output folder: heat_release.csv, heat_release.json, heat_release.svg and .png.
         #[arg(long)]
         out: PathBuf,
     },
