@@ -150,6 +150,31 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
     },
+    /// How each validation row moves when one model constant is raised by a step (default
+    /// +10 %), one constant at a time: sensitivity.md, sensitivity.csv, sensitivity.json.
+    Sensitivity {
+        /// Engine model file (default: models/mwm_tbrhs518s.json).
+        #[arg(long, default_value = "models/mwm_tbrhs518s.json")]
+        model: PathBuf,
+        /// Folder with the paper's scenario files.
+        #[arg(long, default_value = "scenarios")]
+        scenarios: PathBuf,
+        /// Relative step of each constant (0.1 = +10 %).
+        #[arg(long, default_value_t = 0.1, allow_negative_numbers = true)]
+        step: f64,
+        /// JSON pointers of the constants (comma-separated; default: the 18 of the README).
+        #[arg(long, value_delimiter = ',')]
+        params: Vec<String>,
+        /// Only these validation runs (comma-separated labels, e.g. 10-50,speed; default all).
+        #[arg(long, value_delimiter = ',')]
+        runs: Vec<String>,
+        /// Threads for each validation's independent runs.
+        #[arg(long, default_value_t = 2)]
+        threads: usize,
+        /// Output folder.
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// Calibrate the model's unconfirmed constants to the 1998 paper's steady targets
     /// (torque, power, bsfc, boost, turbocharger speed, part-load fuel flow, low-load peak
     /// pressure) by bounded Levenberg–Marquardt; writes calibration.json, calibration.md and
@@ -563,6 +588,57 @@ fn run(cli: Cli) -> Result<ExitCode, String> {
             let md = dieselsim::sim::validate::validate(&m, &s, dir.as_deref(), &scenarios, threads, &out)
                 .map_err(|e| e.to_string())?;
             println!("{md}");
+            Ok(ExitCode::SUCCESS)
+        }
+        Command::Sensitivity { model, scenarios, step, params, runs, threads, out } => {
+            use dieselsim::sim::{sensitivity, validate};
+            require_inputs(&model, &scenarios)?;
+            if !(step.is_finite() && step.abs() >= 1e-4 && step.abs() <= 0.5) {
+                return Err(format!(
+                    "--step: {} is out of range: expected a relative step with 1e-4 ≤ |step| ≤ 0.5",
+                    dieselsim::error::Num(step)
+                ));
+            }
+            for r in &runs {
+                if !validate::RUNS.contains(&r.as_str()) {
+                    return Err(format!(
+                        "--runs: \"{r}\" is not a validation run: expected one of {}",
+                        validate::RUNS.join(", ")
+                    ));
+                }
+            }
+            // A pointer given on the command line lives as long as the run: leak it (a few bytes).
+            let chosen: Vec<sensitivity::Param> = if params.is_empty() {
+                sensitivity::DEFAULT_PARAMS.to_vec()
+            } else {
+                params
+                    .iter()
+                    .map(|p| sensitivity::Param {
+                        pointer: Box::leak(p.clone().into_boxed_str()),
+                        origin: "command line",
+                    })
+                    .collect()
+            };
+            writable_dir(&out)?;
+            let (m, s, dir) = load_inputs(&Some(model), &Some(scenarios.join("load_10_75_1180rpm.json")))
+                .map_err(|e| e.to_string())?;
+            // Pointers are checked before the runs: a typo must not cost the base validation.
+            let mj = serde_json::to_value(&m).map_err(|e| e.to_string())?;
+            for p in &chosen {
+                sensitivity::scale_at(&mj, p.pointer, 1.0 + step).map_err(|e| format!("--params: {e}"))?;
+            }
+            let only: Vec<&str> = runs.iter().map(String::as_str).collect();
+            let set = sensitivity::ValidationSet {
+                default_scenario: &s,
+                model_dir: dir.as_deref(),
+                scenarios_dir: &scenarios,
+                threads,
+                only: (!only.is_empty()).then_some(only.as_slice()),
+            };
+            let r = sensitivity::sensitivity(&m, &set, &chosen, step).map_err(|e| e.to_string())?;
+            sensitivity::write(&r, &out).map_err(|e| e.to_string())?;
+            println!("{}", sensitivity::markdown(&r));
+            println!("wrote {}/sensitivity.md, sensitivity.csv, sensitivity.json", out.display());
             Ok(ExitCode::SUCCESS)
         }
         Command::Calibrate { model, threads, max_iter, scenarios, steady_only, out } => {

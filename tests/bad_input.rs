@@ -321,3 +321,28 @@ fn fired_traces_and_bad_heat_release_options_are_named() {
     assert!(!ok && err.contains("motored") && err.contains("expected false for a fired trace"), "{err}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// `sensitivity` with a bad step, an unknown run or a pointer that is not in the model: each a
+/// clear error before the first (20 s) validation.
+#[test]
+fn sensitivity_options_are_checked_before_any_run() {
+    let dir = std::env::temp_dir().join(format!("dieselsim_sens_bad_{}", std::process::id()));
+    for (args, want) in [
+        (vec!["--step", "0"], "--step: 0 is out of range"),
+        (vec!["--runs", "bogus"], "--runs: \"bogus\" is not a validation run"),
+        (vec!["--params", "/governor/nope"], "--params: /governor/nope: no such field in the model"),
+    ] {
+        let out = Command::new(env!("CARGO_BIN_EXE_dieselsim"))
+            .current_dir(env!("CARGO_MANIFEST_DIR"))
+            .arg("sensitivity")
+            .args(&args)
+            .arg("--out")
+            .arg(&dir)
+            .output()
+            .expect("binary runs");
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success() && !stderr.contains("panicked"), "{args:?}: {stderr}");
+        assert!(stderr.contains(want), "{args:?}: {stderr}");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

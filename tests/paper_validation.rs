@@ -108,3 +108,44 @@ fn colder_and_thicker_oil_gives_larger_droops() {
     }
     assert!(droops[4] > droops[0], "SAE 50 at 30 °C droop {:.2} not above the nominal {:.2}", droops[4], droops[0]);
 }
+
+/// `dieselsim sensitivity` on the 10→50 % run: the final droop of a proportional governor is
+/// Δrack/gain, so raising the gain by 10 % must shrink it by about 1 − 1/1.1 = 9 % (the
+/// brake's ω² law and the pump map bend that a little: elasticity −0.7 … −1.1), more than
+/// the brake's fill time moves it; a constant that is not a number is refused, not run.
+#[test]
+fn sensitivity_of_the_droop_to_the_governor_gain_is_about_its_inverse() {
+    use dieselsim::sim::sensitivity::{Param, ValidationSet, sensitivity};
+    let m = config::default_model();
+    let scenarios = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios");
+    let params = [
+        Param { pointer: "/governor/gain_pct_per_rpm", origin: "test" },
+        Param { pointer: "/brake/fill_time_constant_s", origin: "test" },
+        Param { pointer: "/combustion/model", origin: "test: a string" },
+    ];
+    let steady_scenario = scenario("load_10_75_1180rpm.json");
+    let set = ValidationSet {
+        default_scenario: &steady_scenario,
+        model_dir: None,
+        scenarios_dir: &scenarios,
+        threads: 2,
+        only: Some(&["10-50"]),
+    };
+    let r = sensitivity(&m, &set, &params, 0.1).unwrap();
+    let droop = |p: &str| {
+        r.effects
+            .iter()
+            .find(|e| e.pointer == p && e.quantity.contains("final speed droop"))
+            .unwrap_or_else(|| panic!("no droop effect of {p}"))
+            .clone()
+    };
+    let (gain, fill) = (droop("/governor/gain_pct_per_rpm"), droop("/brake/fill_time_constant_s"));
+    println!(
+        "droop {:.3} rpm: gain +10 % → e {:.3}; fill time +10 % → e {:.3}",
+        gain.base, gain.elasticity, fill.elasticity
+    );
+    assert!((-1.1..=-0.7).contains(&gain.elasticity), "{}", gain.elasticity);
+    assert!(fill.elasticity.abs() < gain.elasticity.abs(), "{}", fill.elasticity);
+    assert_eq!(r.base.len(), 3, "only the 10→50 % rows: {:?}", r.base.iter().map(|b| &b.quantity).collect::<Vec<_>>());
+    assert!(r.refused.iter().any(|(p, e)| p == "/combustion/model" && e.contains("not a number")), "{:?}", r.refused);
+}

@@ -7,6 +7,7 @@ pub mod plot;
 pub mod recorder;
 pub mod reference;
 mod runner;
+pub mod sensitivity;
 pub mod study;
 pub mod validate;
 

@@ -64,6 +64,37 @@ pub fn boost_delay_cycles(r: &RunResult) -> f64 {
     cycles_to(r, |c| c.boost_bar >= target)
 }
 
+/// The validation table and what goes with it.
+#[derive(Clone, Debug, Serialize)]
+pub struct Validation {
+    /// The rows.
+    pub rows: Vec<ValidationRow>,
+    /// SAE 30 max droops at 90, 60, 40 and 30 °C \[rpm\].
+    pub oil_droops_rpm: Vec<f64>,
+    /// Whether they increase strictly as the oil gets colder.
+    pub oil_droop_increasing: bool,
+    /// Runs that failed, with their reports.
+    pub failures: Vec<String>,
+}
+
+/// Labels of the validation runs, for [`validation_rows`]'s `only`: the two full-load steady
+/// points, the paper's three transients, the five oil cases, mean-fmep friction and the
+/// single-cylinder copy.
+pub const RUNS: [&str; 12] = [
+    "steady 1250 100",
+    "steady 1500 100",
+    "10-50",
+    "10-95",
+    "speed",
+    "oil",
+    "oil_sae30_60c",
+    "oil_sae30_40c",
+    "oil_sae30_30c",
+    "oil_sae50_30c",
+    "mean_fmep",
+    "single",
+];
+
 /// Run the validation set on `threads` threads and write `validation.json` and
 /// `validation.md` into `out`. Returns the Markdown table.
 pub fn validate(
@@ -74,9 +105,36 @@ pub fn validate(
     threads: usize,
     out: &Path,
 ) -> Result<String, SimError> {
+    let v = validation_rows(model, default_scenario, model_dir, scenarios_dir, threads, None)?;
+    let md = markdown(&v);
+    std::fs::create_dir_all(out).map_err(|e| SimError::Io { path: out.display().to_string(), source: e })?;
+    let j = serde_json::json!({ "rows": v.rows, "oil_droops_rpm": v.oil_droops_rpm, "oil_droop_increasing": v.oil_droop_increasing, "failures": v.failures });
+    for (name, text) in
+        [("validation.json", serde_json::to_string_pretty(&j).unwrap_or_default()), ("validation.md", md.clone())]
+    {
+        let p = out.join(name);
+        std::fs::write(&p, text).map_err(|e| SimError::Io { path: p.display().to_string(), source: e })?;
+    }
+    Ok(md)
+}
+
+/// The validation table of `model` (runs on `threads` threads; with `only`, just the runs of
+/// those labels from [`RUNS`], and the rows they feed). Writes nothing.
+pub fn validation_rows(
+    model: &ModelConfig,
+    default_scenario: &ScenarioConfig,
+    model_dir: Option<&Path>,
+    scenarios_dir: &Path,
+    threads: usize,
+    only: Option<&[&str]>,
+) -> Result<Validation, SimError> {
     let load = |name: &str| crate::config::load_scenario(&scenarios_dir.join(name));
+    let wanted = |label: &str| only.is_none_or(|o| o.contains(&label));
     let mut sims: Vec<(String, Simulation)> = Vec::new();
     let mut add = |label: &str, m: &ModelConfig, s: ScenarioConfig| -> Result<(), SimError> {
+        if !wanted(label) {
+            return Ok(());
+        }
         let mut sim = Simulation::new(m, &s, model_dir)?;
         sim.progress = false;
         sims.push((label.to_string(), sim));
@@ -97,10 +155,12 @@ pub fn validate(
     let mut mean = model.clone();
     mean.friction.model = "mean_fmep".into();
     add("mean_fmep", &mean, load("load_10_75_1180rpm.json")?)?;
-    let mut single = Simulation::new(model, &load("load_10_75_1180rpm.json")?, model_dir)?;
-    single.engine.copy_cylinder1_fuel = true;
-    single.progress = false;
-    sims.push(("single".into(), single));
+    if wanted("single") {
+        let mut single = Simulation::new(model, &load("load_10_75_1180rpm.json")?, model_dir)?;
+        single.engine.copy_cylinder1_fuel = true;
+        single.progress = false;
+        sims.push(("single".into(), single));
+    }
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads.max(1)).build().ok();
     let run = |(label, sim): (String, Simulation)| {
         let steady = label.starts_with("steady");
@@ -215,10 +275,15 @@ pub fn validate(
     }
     let failures: Vec<String> =
         results.iter().filter_map(|(l, r)| r.error.as_ref().map(|e| format!("{l}: {e}"))).collect();
+    Ok(Validation { rows, oil_droops_rpm: droops, oil_droop_increasing: increasing, failures })
+}
+
+/// The Markdown table of a validation.
+pub fn markdown(v: &Validation) -> String {
     let mut md = String::from(
         "| quantity | paper | model | error | tolerance | within | kind |\n|---|---|---|---|---|---|---|\n",
     );
-    for r in &rows {
+    for r in &v.rows {
         md.push_str(&format!(
             "| {} | {:.3} | {:.3} | {:.3} | {:.3} | {} | {} |\n",
             r.quantity,
@@ -231,19 +296,12 @@ pub fn validate(
         ));
     }
     md.push_str(&format!(
-        "\nSAE 30 droop at 90/60/40/30 °C: {:?} rpm — strictly increasing as the oil gets colder: {increasing}\n",
-        droops.iter().map(|d| (d * 100.0).round() / 100.0).collect::<Vec<_>>()
+        "\nSAE 30 droop at 90/60/40/30 °C: {:?} rpm — strictly increasing as the oil gets colder: {}\n",
+        v.oil_droops_rpm.iter().map(|d| (d * 100.0).round() / 100.0).collect::<Vec<_>>(),
+        v.oil_droop_increasing
     ));
-    for f in &failures {
+    for f in &v.failures {
         md.push_str(&format!("\nrun failed: {f}\n"));
     }
-    std::fs::create_dir_all(out).map_err(|e| SimError::Io { path: out.display().to_string(), source: e })?;
-    let j = serde_json::json!({ "rows": rows, "oil_droops_rpm": droops, "oil_droop_increasing": increasing, "failures": failures });
-    for (name, text) in
-        [("validation.json", serde_json::to_string_pretty(&j).unwrap_or_default()), ("validation.md", md.clone())]
-    {
-        let p = out.join(name);
-        std::fs::write(&p, text).map_err(|e| SimError::Io { path: p.display().to_string(), source: e })?;
-    }
-    Ok(md)
+    md
 }
