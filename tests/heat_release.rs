@@ -92,6 +92,13 @@ fn the_motored_diagnosis_corrects_the_fired_trace_and_it_then_closes_against_the
     let s = &cor["summary"];
     let (ca10, ca50, ca90) = (f(&s["ca10_deg"]), f(&s["ca50_deg"]), f(&s["ca90_deg"]));
     assert!(-9.6 < ca10 && ca10 < ca50 && ca50 < ca90 && ca90 < 144.0, "{ca10} {ca50} {ca90}");
+    // A single Wiebe fits the corrected burn within a few per cent of the burn fraction (the
+    // DME's early releases and the premixed spike are what it misses); its start lies before
+    // CA10 and within 15° of the injection.
+    let w = &s["wiebe"];
+    println!("Wiebe: {w}");
+    assert!(f(&w["rms"]) < 0.05, "{w}");
+    assert!(f(&w["start_deg"]) > -9.6 - 15.0 && f(&w["start_deg"]) < ca10, "{w}");
     // 3. The same corrections on the motored trace halve its apparent (spurious) release.
     let mot_csv = dir.join("motored.csv");
     import_cli(&motored, &mot_csv, 1, 60, YanmarTrace::Motored).unwrap();

@@ -124,6 +124,60 @@ pub struct HeatReleaseSummary {
     pub imep_gross_bar: Option<f64>,
     /// The angles the gross IMEP was integrated over \[° ATDC\].
     pub imep_window_deg: Option<(f64, f64)>,
+    /// The Wiebe function fitted to the burn fraction (None when the fit fails or there is
+    /// no burn, e.g. a motored trace with a negative release).
+    pub wiebe: Option<WiebeFit>,
+}
+
+/// Wiebe's burn fraction x_b(θ) = 1 − exp(−a ((θ − θ_s)/Δθ)^(m+1)) for θ > θ_s (Wiebe 1970;
+/// Heywood 1988 eq. 9.23) with a = [`WIEBE_A`] (99.9 % burned at θ_s + Δθ), fitted by
+/// bounded Levenberg–Marquardt to the measured burn fraction (gross cumulative normalised
+/// between its minimum before the peak rate and its maximum after it). Only a/Δθ^(m+1) and
+/// m are identified by a curve, so a is fixed, as is usual.
+#[derive(Clone, Debug, Serialize)]
+pub struct WiebeFit {
+    /// Start of combustion θ_s \[° ATDC\].
+    pub start_deg: f64,
+    /// Duration Δθ \[°\].
+    pub duration_deg: f64,
+    /// Shape exponent m \[-\].
+    pub m: f64,
+    /// RMS of the burn-fraction residual \[-\].
+    pub rms: f64,
+}
+
+/// Wiebe's efficiency parameter: x_b = 0.999 at the end of combustion, a = −ln(0.001).
+pub const WIEBE_A: f64 = 6.907755278982137;
+
+/// Wiebe burn fraction at θ \[°\] (see [`WiebeFit`]).
+pub fn wiebe_fraction(theta_deg: f64, start_deg: f64, duration_deg: f64, m: f64) -> f64 {
+    if theta_deg <= start_deg {
+        return 0.0;
+    }
+    1.0 - (-WIEBE_A * ((theta_deg - start_deg) / duration_deg).powf(m + 1.0)).exp()
+}
+
+/// Fit [`WiebeFit`] to the burn fraction `x` at `theta` (increasing, x from 0 to 1), started
+/// from the Wiebe through the data's CA10 and CA90 with m = 2; `None` if the data have no
+/// rise or the fit fails.
+fn fit_wiebe(theta: &[f64], x: &[f64], ca10: f64, ca90: f64) -> Option<WiebeFit> {
+    if !(ca10.is_finite() && ca90.is_finite() && ca90 > ca10) || theta.len() < 8 {
+        return None;
+    }
+    let k = |f: f64, m: f64| (-(1.0_f64 - f).ln() / WIEBE_A).powf(1.0 / (m + 1.0));
+    let d0 = (ca90 - ca10) / (k(0.9, 2.0) - k(0.1, 2.0));
+    let s0 = ca10 - k(0.1, 2.0) * d0;
+    let (lo, hi) = (theta[0], theta[theta.len() - 1]);
+    let bounds = [(lo - 30.0, ca10), (1.0, 4.0 * (hi - lo)), (0.0, 6.0)];
+    let clamp = |v: f64, b: (f64, f64)| v.clamp(b.0, b.1);
+    let x0 = [clamp(s0, bounds[0]), clamp(d0, bounds[1]), 2.0];
+    let residual = |p: &[f64]| -> Result<Vec<f64>, String> {
+        Ok(theta.iter().zip(x).map(|(t, xb)| wiebe_fraction(*t, p[0], p[1], p[2]) - xb).collect())
+    };
+    let opts = crate::fit::FitOptions { max_iter: 60, fd_step: 1e-4, rel_tol: 1e-10, broyden: false };
+    let r = crate::fit::fit_bounded(residual, &x0, &bounds, &opts).ok()?;
+    let rms = (r.chi2 / theta.len() as f64).sqrt();
+    Some(WiebeFit { start_deg: r.x[0], duration_deg: r.x[1], m: r.x[2], rms })
 }
 
 /// Largest gap at either end of −180 … 180° the gross IMEP may leave \[°\].
@@ -273,8 +327,12 @@ pub fn analyse(
         ca90_deg: crossing(0.9),
         imep_gross_bar: imep_gross.map(|x| x.0),
         imep_window_deg: imep_gross.map(|x| x.1),
+        wiebe: None,
     };
-    Ok((tr, summary))
+    let xb: Vec<f64> = (i_lo..=i_hi).map(|j| if burn > 0.0 { (g[j] - g[i_lo]) / burn } else { 0.0 }).collect();
+    let wiebe =
+        if burn > 0.0 { fit_wiebe(&tr.theta_deg[i_lo..=i_hi], &xb, summary.ca10_deg, summary.ca90_deg) } else { None };
+    Ok((tr, HeatReleaseSummary { wiebe, ..summary }))
 }
 
 /// A whole analysis as `dieselsim heat-release` runs it: the inputs used and the results.
@@ -494,6 +552,12 @@ pub fn summary_text(r: &HeatReleaseReport, out: &std::path::Path) -> String {
             s.burn_j, s.peak_rate_j_per_deg, s.peak_rate_deg, s.ca10_deg, s.ca50_deg, s.ca90_deg
         );
     }
+    if let (false, Some(w)) = (r.motored, &s.wiebe) {
+        t += &format!(
+            "  Wiebe fit (a = 6.908): start {:.2}° ATDC, duration {:.2}°, m {:.3}; RMS of the burn fraction {:.4}\n",
+            w.start_deg, w.duration_deg, w.m, w.rms
+        );
+    }
     if let (Some(i), Some(w)) = (s.imep_gross_bar, s.imep_window_deg) {
         t += &format!("  gross IMEP {i:.3} bar (p dV over {:.1}…{:.1}°)\n", w.0, w.1);
     }
@@ -632,6 +696,16 @@ mod tests {
             ca(0.9)
         );
         assert!((s.burn_j - q_tot).abs() < 0.005 * q_tot, "{}", s.burn_j);
+        // The fit recovers the start, the shape and the identified a/Δθ^(m+1): with a fixed
+        // at 6.908 instead of the trace's 5, Δθ = 50 (6.908/5)^(1/3) = 55.74°.
+        let w = s.wiebe.clone().expect("a fit");
+        let d_eq = dur * (WIEBE_A / a).powf(1.0 / (mw + 1.0));
+        println!(
+            "Wiebe fit: start {:.4}, duration {:.4} ({d_eq:.4}), m {:.4}, rms {:.2e}",
+            w.start_deg, w.duration_deg, w.m, w.rms
+        );
+        assert!((w.start_deg - soc).abs() < 0.1 && (w.m - mw).abs() < 0.02, "{w:?}");
+        assert!((w.duration_deg - d_eq).abs() < 0.2 && w.rms < 2e-3, "{w:?}");
         for (got, f) in [(s.ca10_deg, 0.1), (s.ca50_deg, 0.5), (s.ca90_deg, 0.9)] {
             assert!((got - ca(f)).abs() < 0.1, "CA{}: {got} vs {}", f * 100.0, ca(f));
         }
