@@ -607,17 +607,10 @@ fn run(cli: Cli) -> Result<ExitCode, String> {
                     ));
                 }
             }
-            // A pointer given on the command line lives as long as the run: leak it (a few bytes).
             let chosen: Vec<sensitivity::Param> = if params.is_empty() {
                 sensitivity::DEFAULT_PARAMS.to_vec()
             } else {
-                params
-                    .iter()
-                    .map(|p| sensitivity::Param {
-                        pointer: Box::leak(p.clone().into_boxed_str()),
-                        origin: "command line",
-                    })
-                    .collect()
+                params.iter().map(|p| sensitivity::Param::new(p.as_str(), "command line")).collect()
             };
             writable_dir(&out)?;
             let (m, s, dir) = load_inputs(&Some(model), &Some(scenarios.join("load_10_75_1180rpm.json")))
@@ -625,7 +618,7 @@ fn run(cli: Cli) -> Result<ExitCode, String> {
             // Pointers are checked before the runs: a typo must not cost the base validation.
             let mj = serde_json::to_value(&m).map_err(|e| e.to_string())?;
             for p in &chosen {
-                sensitivity::scale_at(&mj, p.pointer, 1.0 + step).map_err(|e| format!("--params: {e}"))?;
+                sensitivity::scale_at(&mj, &p.pointer, 1.0 + step).map_err(|e| format!("--params: {e}"))?;
             }
             let only: Vec<&str> = runs.iter().map(String::as_str).collect();
             let set = sensitivity::ValidationSet {

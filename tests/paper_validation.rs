@@ -119,9 +119,9 @@ fn sensitivity_of_the_droop_to_the_governor_gain_is_about_its_inverse() {
     let m = config::default_model();
     let scenarios = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios");
     let params = [
-        Param { pointer: "/governor/gain_pct_per_rpm", origin: "test" },
-        Param { pointer: "/brake/fill_time_constant_s", origin: "test" },
-        Param { pointer: "/combustion/model", origin: "test: a string" },
+        Param::new("/governor/gain_pct_per_rpm", "test"),
+        Param::new("/brake/fill_time_constant_s", "test"),
+        Param::new("/combustion/model", "test: a string"),
     ];
     let steady_scenario = scenario("load_10_75_1180rpm.json");
     let set = ValidationSet {

@@ -207,6 +207,9 @@ pub fn analyse(
         return Err(format!("{n} angles and {} pressures: expected the same number, at least 3", p_rec_bar.len()));
     }
     let h = theta_rec_deg[1] - theta_rec_deg[0];
+    if h.is_nan() || h <= 0.0 {
+        return Err(format!("crank-angle step {h}°: expected angles increasing in a uniform step"));
+    }
     let k = ((opts.derivative_half_width_deg / h).round() as usize).max(1);
     let w = sg_weights(k);
     // Corrected angles and pressures.

@@ -14,38 +14,61 @@ use crate::config::{ModelConfig, ScenarioConfig};
 use crate::error::SimError;
 use serde::Serialize;
 use serde_json::Value;
+use std::borrow::Cow;
 use std::path::Path;
 
 /// A model constant the study perturbs.
-#[derive(Clone, Copy, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize)]
 pub struct Param {
     /// JSON pointer into the model file.
-    pub pointer: &'static str,
+    pub pointer: Cow<'static, str>,
     /// Where its value comes from.
-    pub origin: &'static str,
+    pub origin: Cow<'static, str>,
+}
+
+impl Param {
+    /// A constant named on the command line (or by a caller).
+    pub fn new(pointer: impl Into<String>, origin: impl Into<String>) -> Self {
+        Param { pointer: Cow::Owned(pointer.into()), origin: Cow::Owned(origin.into()) }
+    }
 }
 
 /// The default constants: the paper's inertias and load curve, the calibrated constants
 /// (README *Calibration*) and the unconfirmed first guesses the transients depend on.
 pub const DEFAULT_PARAMS: [Param; 18] = [
-    Param { pointer: "/crankshaft/total_inertia_kg_m2", origin: "paper (Table 1)" },
-    Param { pointer: "/turbocharger/inertia_kg_m2", origin: "paper (Table 1)" },
-    Param { pointer: "/brake/full_load_torque_nm", origin: "paper (Table 1); the reference of load %" },
-    Param { pointer: "/brake/fill_time_constant_s", origin: "calibrated (boost delay)" },
-    Param { pointer: "/governor/gain_pct_per_rpm", origin: "calibrated (final droop)" },
-    Param { pointer: "/governor/natural_frequency_rad_s", origin: "first guess" },
-    Param { pointer: "/governor/damping_ratio", origin: "first guess" },
-    Param { pointer: "/pump/fuel_mg_per_stroke", origin: "calibrated (full-load torque)" },
-    Param { pointer: "/injection/soi_deg_btdc", origin: "calibrated (steady targets)" },
-    Param { pointer: "/friction/fmep_ref_bar", origin: "calibrated (steady targets)" },
-    Param { pointer: "/heat_transfer/annand_a", origin: "calibrated (steady targets)" },
-    Param { pointer: "/heat_transfer/prechamber_multiplier", origin: "calibrated (steady targets)" },
-    Param { pointer: "/turbocharger/turbine_flow_scale", origin: "calibrated (boost, turbocharger speed)" },
-    Param { pointer: "/turbocharger/turbine_efficiency_scale", origin: "calibrated (boost, turbocharger speed)" },
-    Param { pointer: "/combustion/whitehouse_way/k_prep", origin: "first guess" },
-    Param { pointer: "/combustion/whitehouse_way/k_react", origin: "set by hand" },
-    Param { pointer: "/combustion/ignition_delay/multiplier", origin: "first guess" },
-    Param { pointer: "/smoke/s1", origin: "first guess" },
+    Param { pointer: Cow::Borrowed("/crankshaft/total_inertia_kg_m2"), origin: Cow::Borrowed("paper (Table 1)") },
+    Param { pointer: Cow::Borrowed("/turbocharger/inertia_kg_m2"), origin: Cow::Borrowed("paper (Table 1)") },
+    Param {
+        pointer: Cow::Borrowed("/brake/full_load_torque_nm"),
+        origin: Cow::Borrowed("paper (Table 1); the reference of load %"),
+    },
+    Param { pointer: Cow::Borrowed("/brake/fill_time_constant_s"), origin: Cow::Borrowed("calibrated (boost delay)") },
+    Param { pointer: Cow::Borrowed("/governor/gain_pct_per_rpm"), origin: Cow::Borrowed("calibrated (final droop)") },
+    Param { pointer: Cow::Borrowed("/governor/natural_frequency_rad_s"), origin: Cow::Borrowed("first guess") },
+    Param { pointer: Cow::Borrowed("/governor/damping_ratio"), origin: Cow::Borrowed("first guess") },
+    Param {
+        pointer: Cow::Borrowed("/pump/fuel_mg_per_stroke"),
+        origin: Cow::Borrowed("calibrated (full-load torque)"),
+    },
+    Param { pointer: Cow::Borrowed("/injection/soi_deg_btdc"), origin: Cow::Borrowed("calibrated (steady targets)") },
+    Param { pointer: Cow::Borrowed("/friction/fmep_ref_bar"), origin: Cow::Borrowed("calibrated (steady targets)") },
+    Param { pointer: Cow::Borrowed("/heat_transfer/annand_a"), origin: Cow::Borrowed("calibrated (steady targets)") },
+    Param {
+        pointer: Cow::Borrowed("/heat_transfer/prechamber_multiplier"),
+        origin: Cow::Borrowed("calibrated (steady targets)"),
+    },
+    Param {
+        pointer: Cow::Borrowed("/turbocharger/turbine_flow_scale"),
+        origin: Cow::Borrowed("calibrated (boost, turbocharger speed)"),
+    },
+    Param {
+        pointer: Cow::Borrowed("/turbocharger/turbine_efficiency_scale"),
+        origin: Cow::Borrowed("calibrated (boost, turbocharger speed)"),
+    },
+    Param { pointer: Cow::Borrowed("/combustion/whitehouse_way/k_prep"), origin: Cow::Borrowed("first guess") },
+    Param { pointer: Cow::Borrowed("/combustion/whitehouse_way/k_react"), origin: Cow::Borrowed("set by hand") },
+    Param { pointer: Cow::Borrowed("/combustion/ignition_delay/multiplier"), origin: Cow::Borrowed("first guess") },
+    Param { pointer: Cow::Borrowed("/smoke/s1"), origin: Cow::Borrowed("first guess") },
 ];
 
 /// One (constant, validation row) pair.
@@ -145,7 +168,7 @@ pub fn sensitivity(
         params: params
             .iter()
             .map(|p| {
-                (p.pointer.to_string(), p.origin.to_string(), base_json.pointer(p.pointer).and_then(Value::as_f64))
+                (p.pointer.to_string(), p.origin.to_string(), base_json.pointer(&p.pointer).and_then(Value::as_f64))
             })
             .collect(),
         base: base.rows.clone(),
@@ -154,14 +177,14 @@ pub fn sensitivity(
         failures: base.failures.iter().map(|f| format!("base: {f}")).collect(),
     };
     for p in params {
-        let text = match scale_at(&base_json, p.pointer, 1.0 + step) {
+        let text = match scale_at(&base_json, &p.pointer, 1.0 + step) {
             Ok(v) => v.to_string(),
             Err(e) => {
                 report.refused.push((p.pointer.to_string(), e));
                 continue;
             }
         };
-        let m = match crate::config::model_from_str(&text, p.pointer) {
+        let m = match crate::config::model_from_str(&text, &p.pointer) {
             Ok(m) => m,
             Err(e) => {
                 report.refused.push((p.pointer.to_string(), e.to_string()));
@@ -260,7 +283,7 @@ mod tests {
     fn every_default_constant_exists_in_the_shipped_model() {
         let m = serde_json::to_value(crate::config::default_model()).unwrap();
         for p in DEFAULT_PARAMS {
-            assert!(scale_at(&m, p.pointer, 1.1).is_ok(), "{}", p.pointer);
+            assert!(scale_at(&m, &p.pointer, 1.1).is_ok(), "{}", p.pointer);
         }
     }
 }
