@@ -111,6 +111,11 @@ pub struct RunResult {
     /// Wall time of the transient alone, from the end of the steady search (or the given
     /// start state) to the end of the run \[s\]; `stats.wall_time_s` includes the search.
     pub transient_wall_time_s: Option<f64>,
+    /// Accepted steps (steady search and transient) ending within [`FIRING_WINDOW_DEG`] of a
+    /// firing TDC.
+    pub steps_near_firing: u64,
+    /// Accepted steps ending elsewhere.
+    pub steps_elsewhere: u64,
 }
 
 #[derive(PartialEq)]
@@ -150,6 +155,9 @@ struct Runner<'s> {
     located_events: usize,
     /// When the transient started (wall clock).
     transient_clock: Option<std::time::Instant>,
+    /// Accepted steps ending within [`FIRING_WINDOW_DEG`] of some cylinder's firing TDC, and
+    /// the others (steady search and transient together).
+    steps_by_firing: [u64; 2],
 }
 
 impl Runner<'_> {
@@ -330,6 +338,7 @@ impl Driver for Runner<'_> {
             self.locate_valve_events(t0, t1, interp, th0, &y1);
         }
         let n_before = self.rec.cycles.len();
+        self.steps_by_firing[usize::from(!near_firing(y1[ci], &self.sim.engine.phase))] += 1;
         self.rec.observe(&self.sim.engine, &self.sim.env, t0, t1, interp, th0, &y1);
         // Guard the physical domain after each accepted step, naming the state.
         let e = &self.sim.engine;
@@ -530,6 +539,7 @@ pub fn run(sim: &Simulation, transient: bool) -> RunResult {
         steady_seen: 0,
         located_events: 0,
         transient_clock: None,
+        steps_by_firing: [0, 0],
     };
     // Start from a given state (a study's common start): straight into the transient.
     let (t0, y0) = match &sim.start {
@@ -587,5 +597,43 @@ pub fn run(sim: &Simulation, transient: bool) -> RunResult {
         error: res.err(),
         start: runner.start_state,
         transient_wall_time_s,
+        steps_near_firing: runner.steps_by_firing[0],
+        steps_elsewhere: runner.steps_by_firing[1],
+    }
+}
+
+/// Crank-angle window around each firing TDC \[°, relative to it\] in which an accepted step
+/// counts as spent on that firing: from before the earliest SOI (4.25 °CA BTDC in the MWM,
+/// with the exhaust opening of the next cylinder in the firing order 0.1–0.25 °CA after it)
+/// to past the premixed burn. Used to split the cost of a cycle into the firings' share and
+/// the rest (the scaling study).
+pub const FIRING_WINDOW_DEG: (f64, f64) = (-5.0, 15.0);
+
+/// Whether crank angle `theta` \[rad\] lies within [`FIRING_WINDOW_DEG`] of a firing TDC at
+/// one of `phases` \[rad\] (cycle 4π).
+pub fn near_firing(theta: f64, phases: &[f64]) -> bool {
+    let cycle = 4.0 * std::f64::consts::PI;
+    let (lo, hi) = (FIRING_WINDOW_DEG.0.to_radians(), FIRING_WINDOW_DEG.1.to_radians());
+    phases.iter().any(|ph| {
+        // Angle after this TDC, in [−2π, 2π).
+        let d = (theta - ph + 0.5 * cycle).rem_euclid(cycle) - 0.5 * cycle;
+        d >= lo && d <= hi
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::near_firing;
+
+    #[test]
+    fn a_step_is_near_a_firing_from_5_deg_before_to_15_deg_after_its_tdc_in_any_cycle() {
+        let phases: Vec<f64> = [0.0_f64, 240.0, 480.0].iter().map(|d| d.to_radians()).collect();
+        let at = |deg: f64| near_firing(deg.to_radians(), &phases);
+        for deg in [-5.0, 0.0, 14.9, 235.0, 254.9, 475.1, 494.0, 715.5, 720.0, 734.0, 7200.0 + 3.0, -720.0 + 10.0] {
+            assert!(at(deg), "{deg}");
+        }
+        for deg in [-5.2, 15.2, 100.0, 234.5, 255.5, 360.0, 600.0, 714.0, 7200.0 + 20.0] {
+            assert!(!at(deg), "{deg}");
+        }
     }
 }

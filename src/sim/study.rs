@@ -620,6 +620,11 @@ pub struct ScalingRow {
     pub steps_per_cycle: f64,
     /// Factorisations the fixed-pivot LU handed to faer's (`sparse` only).
     pub lu_pivot_fallbacks: usize,
+    /// Accepted steps ending within [`super::runner::FIRING_WINDOW_DEG`] of a firing TDC,
+    /// per firing (cycles × cylinders): the cost of one firing.
+    pub steps_per_firing: f64,
+    /// The other accepted steps, per cycle.
+    pub other_steps_per_cycle: f64,
 }
 
 /// `dieselsim study scaling`: cost per simulated cycle of derived engines of 1, 2, 4, 6, 8,
@@ -675,17 +680,21 @@ pub fn scaling_study(
                 wall_per_cycle_per_cylinder_s: w / n as f64,
                 steps_per_cycle: r.stats.steps as f64 / done as f64,
                 lu_pivot_fallbacks: r.stats.lu_pivot_fallbacks,
+                steps_per_firing: r.steps_near_firing as f64 / (done * n) as f64,
+                other_steps_per_cycle: r.steps_elsewhere as f64 / done as f64,
             });
         }
     }
     std::fs::create_dir_all(out).map_err(|e| io(out, e))?;
     let mut csv = String::from(
-        "cylinders,states,linear_algebra,cycles,wall_per_cycle_s,wall_per_cycle_per_cylinder_s,steps_per_cycle,lu_pivot_fallbacks\n",
+        "cylinders,states,linear_algebra,cycles,wall_per_cycle_s,wall_per_cycle_per_cylinder_s,steps_per_cycle,lu_pivot_fallbacks,steps_per_firing,other_steps_per_cycle\n",
     );
-    let mut text = String::from("cyl states  la           s/cycle   s/cycle/cyl  steps/cycle  LU fallbacks\n");
+    let mut text = String::from(
+        "cyl states  la           s/cycle   s/cycle/cyl  steps/cycle  LU fallbacks  steps/firing  other steps/cycle\n",
+    );
     for r in &rows_out {
         csv.push_str(&format!(
-            "{},{},{},{},{},{},{},{}\n",
+            "{},{},{},{},{},{},{},{},{},{}\n",
             r.cylinders,
             r.states,
             r.linear_algebra,
@@ -693,17 +702,21 @@ pub fn scaling_study(
             r.wall_per_cycle_s,
             r.wall_per_cycle_per_cylinder_s,
             r.steps_per_cycle,
-            r.lu_pivot_fallbacks
+            r.lu_pivot_fallbacks,
+            r.steps_per_firing,
+            r.other_steps_per_cycle
         ));
         text.push_str(&format!(
-            "{:>3} {:>6}  {:<11} {:>9.4} {:>12.5} {:>12.0} {:>13}\n",
+            "{:>3} {:>6}  {:<11} {:>9.4} {:>12.5} {:>12.0} {:>13} {:>13.1} {:>18.1}\n",
             r.cylinders,
             r.states,
             r.linear_algebra,
             r.wall_per_cycle_s,
             r.wall_per_cycle_per_cylinder_s,
             r.steps_per_cycle,
-            r.lu_pivot_fallbacks
+            r.lu_pivot_fallbacks,
+            r.steps_per_firing,
+            r.other_steps_per_cycle
         ));
     }
     let per_cyl = |n: usize| {
