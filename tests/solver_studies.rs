@@ -187,3 +187,29 @@ fn fixed_pivot_lu_agrees_with_faers_lu_and_keeps_its_pivots_on_the_mwm() {
     assert!(worst.0 < 1e-4 && worst.1 < 1e-3, "{worst:?}");
     assert!(fixed.mass_rel_error.abs() < 1e-12 && fixed.energy_rel_error < 1e-11);
 }
+
+/// The scaling study on 1- and 2-cylinder engines (2 steady cycles, one run each): every
+/// accepted step is counted once, near a firing or not, identically for the three linear
+/// algebras (the same steps), and a firing takes tens of steps (the premixed burn alone is
+/// 0.1–0.2 °CA steps over about 5 °CA).
+#[test]
+fn scaling_study_splits_the_steps_into_firings_and_the_rest() {
+    let m = config::default_model();
+    let s = config::default_scenario();
+    let dir = std::env::temp_dir().join(format!("dieselsim_scaling_{}", std::process::id()));
+    let text = dieselsim::sim::study::scaling_study(&m, &s, None, &[1, 2], 2, 1, &dir).unwrap();
+    println!("{text}");
+    let j: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("scaling.json")).unwrap()).unwrap();
+    let rows = j["rows"].as_array().unwrap();
+    assert_eq!(rows.len(), 6);
+    for r in rows {
+        let f = |k: &str| r[k].as_f64().unwrap();
+        let (n, cycles) = (f("cylinders"), f("cycles"));
+        let total = f("steps_per_cycle") * cycles;
+        let split = f("steps_per_firing") * n * cycles + f("other_steps_per_cycle") * cycles;
+        assert!((total - split).abs() < 1e-9 * total, "{r}");
+        assert!(f("steps_per_firing") > 20.0, "{r}");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
