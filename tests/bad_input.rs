@@ -248,18 +248,8 @@ fn diagnose_rejects_data_too_short_to_estimate_its_noise() {
 /// A pressure-only trace of two cycles (a polytropic compression and expansion peaking near
 /// 55 bar) with a sidecar saying `motored` and, with `fuels`, an injection angle and a fuel.
 fn pressure_trace(dir: &std::path::Path, name: &str, motored: bool, fuels: bool) -> std::path::PathBuf {
-    let g = dieselsim::physics::kinematics::CrankGeometry::new(0.086, 0.075, 0.118, 21.2);
-    let v0 = g.volume(std::f64::consts::PI);
-    let mut text = String::from("cycle,crank_deg,p_cyl1_bar\n");
-    for c in 1..=2 {
-        for i in 0..3599 {
-            let th = -179.8 + 0.2 * i as f64;
-            let p = 1.0 * (v0 / g.volume(th.to_radians())).powf(1.33);
-            text += &format!("{c},{th:.1},{p:.5}\n");
-        }
-    }
     let csv = dir.join(format!("{name}.csv"));
-    std::fs::write(&csv, text).expect("write csv");
+    std::fs::write(&csv, common::synthetic_pressure_csv()).expect("write csv");
     let fuel = if fuels {
         r#", "injection_deg_atdc": -9.6, "fuels": [{"name": "diesel", "mass_flow_g_s": 0.19, "lhv_mj_per_kg": 42.5}]"#
     } else {

@@ -182,16 +182,7 @@ fn every_pressure_model_and_sidecar_field_set_to_an_extreme_is_rejected_cleanly_
     use dieselsim::pressure::heat_release::{Overrides, run_cli};
     let dir = std::env::temp_dir().join(format!("dieselsim_fuzz_pressure_{}", std::process::id()));
     std::fs::create_dir_all(&dir).expect("tmp dir");
-    // A fired-looking trace: two cycles of a polytropic compression and expansion.
-    let g = dieselsim::physics::kinematics::CrankGeometry::new(0.086, 0.075, 0.118, 21.2);
-    let v0 = g.volume(std::f64::consts::PI);
-    let mut csv = String::from("cycle,crank_deg,p_cyl1_bar\n");
-    for c in 1..=2 {
-        for i in 0..3599 {
-            let th = -179.8 + 0.2 * i as f64;
-            csv += &format!("{c},{th:.1},{:.5}\n", (v0 / g.volume(th.to_radians())).powf(1.33));
-        }
-    }
+    let csv = common::synthetic_pressure_csv();
     let sidecar = serde_json::json!({
         "schema_version": 1, "engine": "test", "source": "synthetic", "motored": false,
         "speed_rpm": 1800.0, "intake_pressure_bar": 1.0, "intake_temperature_k": 300.0,

@@ -30,3 +30,19 @@ pub fn data_file(rel: &str) -> Option<PathBuf> {
 pub fn repo_file(rel: &str) -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(rel)
 }
+
+/// A pressure-only CSV (`cycle,crank_deg,p_cyl1_bar`) of two cycles of the Yanmar L100V's
+/// geometry, −179.8 … 539.8° ATDC every 0.2°: a polytropic compression and expansion (n =
+/// 1.33 from 1 bar at BDC, peaking near 55 bar), no combustion.
+pub fn synthetic_pressure_csv() -> String {
+    let g = dieselsim::physics::kinematics::CrankGeometry::new(0.086, 0.075, 0.118, 21.2);
+    let v0 = g.volume(std::f64::consts::PI);
+    let mut text = String::from("cycle,crank_deg,p_cyl1_bar\n");
+    for c in 1..=2 {
+        for i in 0..3599 {
+            let th = -179.8 + 0.2 * i as f64;
+            text += &format!("{c},{th:.1},{:.5}\n", (v0 / g.volume(th.to_radians())).powf(1.33));
+        }
+    }
+    text
+}
