@@ -297,6 +297,10 @@ fn fired_traces_and_bad_heat_release_options_are_named() {
     let (ok, out, err) = hr(&[], &fired);
     assert!(ok, "{err}");
     assert!(out.contains("burn / fuel energy"), "{out}");
+    // Two identical cycles: no cycle-to-cycle variation.
+    let j: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("h/heat_release.json")).expect("json")).expect("parse");
+    assert_eq!(j["cycles"]["imep_cov_pct"].as_f64(), Some(0.0), "{}", j["cycles"]);
     // Its figure, both formats.
     let png = std::fs::read(dir.join("h/heat_release.png")).expect("png written");
     assert!(png.starts_with(b"\x89PNG"), "not a PNG");

@@ -99,6 +99,14 @@ fn the_motored_diagnosis_corrects_the_fired_trace_and_it_then_closes_against_the
     println!("Wiebe: {w}");
     assert!(f(&w["rms"]) < 0.05, "{w}");
     assert!(f(&w["start_deg"]) > -9.6 - 15.0 && f(&w["start_deg"]) < ca10, "{w}");
+    // Cycle by cycle: IMEP is linear in p, so the mean of the cycles' gross IMEPs is the
+    // ensemble's; a steady diesel point varies by a few per cent at most (COV below 5 %).
+    let cs = &cor["cycles"];
+    assert_eq!(cs["per_cycle"].as_array().unwrap().len(), 60);
+    let (im, cov) = (f(&cs["imep_mean_bar"]), f(&cs["imep_cov_pct"]));
+    println!("cycle by cycle: IMEP {im:.4} bar, COV {cov:.3} %, σ CA50 {:.3}°", f(&cs["ca50_std_deg"]));
+    assert!((im - imep(cor)).abs() < 1e-9 * im, "{im} vs {}", imep(cor));
+    assert!(cov > 0.0 && cov < 5.0, "COV {cov}");
     // 3. The same corrections on the motored trace halve its apparent (spurious) release.
     let mot_csv = dir.join("motored.csv");
     import_cli(&motored, &mot_csv, 1, 60, YanmarTrace::Motored).unwrap();

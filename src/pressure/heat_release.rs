@@ -51,6 +51,10 @@ pub struct HeatReleaseOptions {
     pub pegging_offset_bar: f64,
     /// Half-width of the derivative filter \[°\] (k = round(half-width / step) points, at least 1).
     pub derivative_half_width_deg: f64,
+    /// The IVC state to use instead of the trace's own: (trapped mass \[kg\], IVC pressure
+    /// \[Pa\], the Woschni reference). The cycle-by-cycle analysis takes the ensemble's: a single
+    /// cycle's sample at IVC carries the sensor's full noise.
+    pub ivc_state: Option<(f64, f64)>,
 }
 
 impl Default for HeatReleaseOptions {
@@ -62,6 +66,7 @@ impl Default for HeatReleaseOptions {
             tdc_offset_deg: 0.0,
             pegging_offset_bar: 0.0,
             derivative_half_width_deg: 1.0,
+            ivc_state: None,
         }
     }
 }
@@ -98,6 +103,8 @@ pub struct HeatReleaseSummary {
     pub window_deg: (f64, f64),
     /// Trapped mass from the pressure at IVC and T_IVC \[kg\].
     pub trapped_mass_kg: f64,
+    /// Pressure at IVC (the window's first sample, corrected) \[bar\].
+    pub p_ivc_bar: f64,
     /// Net release over the window \[J\].
     pub net_j: f64,
     /// Wall heat over the window \[J\].
@@ -229,10 +236,13 @@ pub fn analyse(
     let gas = GasModel::diesel();
     let r = gas.r_gas(0.0);
     let v_ivc = geom.volume(th[first].to_radians());
-    if p[first].is_nan() || p[first] <= 0.0 {
-        return Err(format!("pressure at IVC {} bar: expected a positive absolute pressure", p[first] * 1e-5));
+    let (m, p_ivc) = match opts.ivc_state {
+        Some(st) => st,
+        None => (p[first] * v_ivc / (r * opts.t_ivc_k), p[first]),
+    };
+    if p_ivc.is_nan() || p_ivc <= 0.0 || m.is_nan() || m <= 0.0 {
+        return Err(format!("pressure at IVC {} bar: expected a positive absolute pressure", p_ivc * 1e-5));
     }
-    let m = p[first] * v_ivc / (r * opts.t_ivc_k);
     let omega = speed_rpm * std::f64::consts::PI / 30.0;
     let sp = 2.0 * geom.stroke * speed_rpm / 60.0;
     let woschni = Woschni { c2_compression: 0.0, c2_combustion: WOSCHNI_C2_DI, ..Woschni::default() };
@@ -254,7 +264,7 @@ pub fn analyse(
                     Some(s) if th[i] >= s => WoschniPhase::CombustionExpansion,
                     _ => WoschniPhase::Compression,
                 };
-                let p_mot = woschni.motored_pressure(p[first], v_ivc, v);
+                let p_mot = woschni.motored_pressure(p_ivc, v_ivc, v);
                 let hc = woschni.h(phase, geom.bore, p[i], t, sp, p_mot, &reference);
                 hc * heat_transfer_area(geom, v) * ht.scale * (t - ht.t_wall_k) / omega * rad
             }
@@ -318,6 +328,7 @@ pub fn analyse(
     let summary = HeatReleaseSummary {
         window_deg: (th[first], th[last]),
         trapped_mass_kg: m,
+        p_ivc_bar: p_ivc * 1e-5,
         net_j: last_of(&tr.net_cum_j),
         wall_j: last_of(&wall_cum),
         gross_j: last_of(&tr.gross_cum_j),
@@ -375,8 +386,69 @@ pub struct HeatReleaseReport {
     pub fuel_energy_j: Option<f64>,
     /// burn_j / fuel energy \[-\].
     pub burn_over_fuel_energy: Option<f64>,
-    /// The results.
+    /// The results (of the ensemble mean).
     pub summary: HeatReleaseSummary,
+    /// Cycle by cycle: the same analysis of every cycle on its own.
+    pub cycles: CycleStatistics,
+}
+
+/// Cycle-to-cycle variation: each cycle of the file analysed on its own.
+#[derive(Clone, Debug, Serialize)]
+pub struct CycleStatistics {
+    /// Per cycle: number, gross IMEP \[bar\] (None if not covered), burn \[J\], CA50 \[° ATDC\],
+    /// peak pressure \[bar\].
+    pub per_cycle: Vec<(u32, Option<f64>, f64, f64, f64)>,
+    /// Mean and coefficient of variation (σ/mean, per cent) of the gross IMEP.
+    pub imep_mean_bar: Option<f64>,
+    /// COV of the gross IMEP \[%\].
+    pub imep_cov_pct: Option<f64>,
+    /// Standard deviation of CA50 over the cycles \[°\].
+    pub ca50_std_deg: f64,
+    /// Standard deviation of the peak pressure \[bar\].
+    pub p_max_std_bar: f64,
+}
+
+/// Mean and sample standard deviation (n − 1) of finite values (NaN if fewer than 2).
+fn mean_std(v: impl Iterator<Item = f64>) -> (f64, f64) {
+    let x: Vec<f64> = v.filter(|x| x.is_finite()).collect();
+    if x.len() < 2 {
+        return (f64::NAN, f64::NAN);
+    }
+    let m = x.iter().sum::<f64>() / x.len() as f64;
+    (m, (x.iter().map(|a| (a - m).powi(2)).sum::<f64>() / (x.len() - 1) as f64).sqrt())
+}
+
+/// Analyse every cycle of `d` on its own with the options of the ensemble analysis and the
+/// ensemble's IVC state `ivc` (trapped mass \[kg\], pressure \[Pa\]): a cycle's own pressure at
+/// IVC is one sample, and in the Yanmar fired file single samples near BDC scatter by
+/// ±0.4 bar (one cycle's pegging-corrected IVC pressure is negative).
+fn cycle_statistics(
+    d: &super::PressureData,
+    geom: &CrankGeometry,
+    speed_rpm: f64,
+    window: (f64, f64),
+    opts: &HeatReleaseOptions,
+    ivc: (f64, f64),
+) -> Result<CycleStatistics, String> {
+    let opts = HeatReleaseOptions { ivc_state: Some(ivc), ..opts.clone() };
+    let opts = &opts;
+    let mut per_cycle = Vec::new();
+    for (id, p) in d.cycle_ids.iter().zip(&d.p_bar) {
+        let (tr, s) =
+            analyse(geom, speed_rpm, window, &d.crank_deg, p, opts).map_err(|e| format!("cycle {id}: {e}"))?;
+        let pk = tr.p_bar.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        per_cycle.push((*id, s.imep_gross_bar, s.burn_j, s.ca50_deg, pk));
+    }
+    let (im, isd) = mean_std(per_cycle.iter().filter_map(|c| c.1));
+    let (_, ca50_std_deg) = mean_std(per_cycle.iter().map(|c| c.3));
+    let (_, p_max_std_bar) = mean_std(per_cycle.iter().map(|c| c.4));
+    Ok(CycleStatistics {
+        per_cycle,
+        imep_mean_bar: im.is_finite().then_some(im),
+        imep_cov_pct: (im.is_finite() && im != 0.0).then(|| 100.0 * isd / im.abs()),
+        ca50_std_deg,
+        p_max_std_bar,
+    })
 }
 
 /// Corrections given on the command line (each overrides the model's mechanism block).
@@ -428,6 +500,7 @@ pub fn run_cli(
         tdc_offset_deg: ov.tdc_offset_deg.unwrap_or(v.0[3]),
         pegging_offset_bar: ov.pegging_offset_bar.unwrap_or(v.0[4]),
         derivative_half_width_deg: ov.derivative_half_width_deg.unwrap_or(1.0),
+        ivc_state: None,
     };
     for (flag, x, lo, hi) in [
         ("--tdc-offset-deg", opts.tdc_offset_deg, -10.0, 10.0),
@@ -442,6 +515,9 @@ pub fn run_cli(
     let (tr, summary) = analyse(&case.geom, c.speed_rpm, m.window_deg(), &d.crank_deg, &mean, &opts)
         .map_err(|e| format!("{}: {e}", measured.display()))?;
     let fuel = d.inputs.fuel_energy_per_cycle_j();
+    let ivc = (summary.trapped_mass_kg, summary.p_ivc_bar * 1e5);
+    let cycles = cycle_statistics(&d, &case.geom, c.speed_rpm, m.window_deg(), &opts, ivc)
+        .map_err(|e| format!("{}: {e}", measured.display()))?;
     let report = HeatReleaseReport {
         model_file: model.display().to_string(),
         measured_file: measured.display().to_string(),
@@ -461,6 +537,7 @@ pub fn run_cli(
         fuel_energy_j: fuel,
         burn_over_fuel_energy: fuel.map(|f| summary.burn_j / f),
         summary,
+        cycles,
     };
     write_outputs(&tr, &report, out)?;
     let fig = crate::figures::heat_release::HeatReleaseFigure {
@@ -563,6 +640,15 @@ pub fn summary_text(r: &HeatReleaseReport, out: &std::path::Path) -> String {
     }
     if let (Some(i), Some(w)) = (s.imep_gross_bar, s.imep_window_deg) {
         t += &format!("  gross IMEP {i:.3} bar (p dV over {:.1}…{:.1}°)\n", w.0, w.1);
+    }
+    let cs = &r.cycles;
+    if let (false, Some(m), Some(cov)) = (r.motored, cs.imep_mean_bar, cs.imep_cov_pct) {
+        t += &format!(
+            "  cycle by cycle ({} cycles): gross IMEP {m:.3} bar, COV {cov:.2} %; σ of CA50 {:.2}°, of the peak pressure {:.3} bar\n",
+            cs.per_cycle.len(),
+            cs.ca50_std_deg,
+            cs.p_max_std_bar
+        );
     }
     if let (Some(f), Some(c)) = (r.fuel_energy_j, r.burn_over_fuel_energy) {
         t += &format!("  fuel energy supplied {f:.1} J per cycle: burn / fuel energy {c:.3}\n");
