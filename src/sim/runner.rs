@@ -111,7 +111,7 @@ pub struct RunResult {
     /// Wall time of the transient alone, from the end of the steady search (or the given
     /// start state) to the end of the run \[s\]; `stats.wall_time_s` includes the search.
     pub transient_wall_time_s: Option<f64>,
-    /// Accepted steps (steady search and transient) ending within [`FIRING_WINDOW_DEG`] of a
+    /// Accepted steps (steady search and transient) ending within `FIRING_WINDOW_DEG` (−5 … +15 °CA) of a
     /// firing TDC.
     pub steps_near_firing: u64,
     /// Accepted steps ending elsewhere.

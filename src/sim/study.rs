@@ -620,7 +620,7 @@ pub struct ScalingRow {
     pub steps_per_cycle: f64,
     /// Factorisations the fixed-pivot LU handed to faer's (`sparse` only).
     pub lu_pivot_fallbacks: usize,
-    /// Accepted steps ending within [`super::runner::FIRING_WINDOW_DEG`] of a firing TDC,
+    /// Accepted steps ending within −5 … +15 °CA of a firing TDC (`FIRING_WINDOW_DEG`),
     /// per firing (cycles × cylinders): the cost of one firing.
     pub steps_per_firing: f64,
     /// The other accepted steps, per cycle.
