@@ -131,8 +131,8 @@ pub struct HeatReleaseSummary {
     pub imep_gross_bar: Option<f64>,
     /// The angles the gross IMEP was integrated over \[° ATDC\].
     pub imep_window_deg: Option<(f64, f64)>,
-    /// The Wiebe function fitted to the burn fraction (None when the fit fails or there is
-    /// no burn, e.g. a motored trace with a negative release).
+    /// The Wiebe function fitted to the burn fraction ([`wiebe_of`]; None when the fit fails,
+    /// there is no burn, or it was not asked for: [`analyse`] leaves it None).
     pub wiebe: Option<WiebeFit>,
 }
 
@@ -290,11 +290,8 @@ pub fn analyse(
     tr.gross_cum_j = cum(&tr.gross_j_per_deg);
     let wall_cum = cum(&tr.wall_j_per_deg);
     let last_of = |v: &[f64]| v.last().copied().unwrap_or(0.0);
-    let ipk =
-        (0..tr.gross_j_per_deg.len()).fold(0, |b, j| if tr.gross_j_per_deg[j] > tr.gross_j_per_deg[b] { j } else { b });
+    let (ipk, i_lo, i_hi) = burn_bounds(&tr);
     let g = &tr.gross_cum_j;
-    let i_lo = (0..=ipk).fold(0, |b, j| if g[j] < g[b] { j } else { b });
-    let i_hi = (ipk..g.len()).fold(ipk, |b, j| if g[j] > g[b] { j } else { b });
     let burn = g[i_hi] - g[i_lo];
     let crossing = |f: f64| {
         let target = g[i_lo] + f * burn;
@@ -343,10 +340,31 @@ pub fn analyse(
         imep_window_deg: imep_gross.map(|x| x.1),
         wiebe: None,
     };
-    let xb: Vec<f64> = (i_lo..=i_hi).map(|j| if burn > 0.0 { (g[j] - g[i_lo]) / burn } else { 0.0 }).collect();
-    let wiebe =
-        if burn > 0.0 { fit_wiebe(&tr.theta_deg[i_lo..=i_hi], &xb, summary.ca10_deg, summary.ca90_deg) } else { None };
-    Ok((tr, HeatReleaseSummary { wiebe, ..summary }))
+    Ok((tr, summary))
+}
+
+/// Index of the peak gross rate, and the burn's bounds: the minimum of the gross cumulative
+/// before the peak and its maximum after it.
+fn burn_bounds(tr: &HeatReleaseTrace) -> (usize, usize, usize) {
+    let r = &tr.gross_j_per_deg;
+    let g = &tr.gross_cum_j;
+    let ipk = (0..r.len()).fold(0, |b, j| if r[j] > r[b] { j } else { b });
+    let i_lo = (0..=ipk).fold(0, |b, j| if g[j] < g[b] { j } else { b });
+    let i_hi = (ipk..g.len()).fold(ipk, |b, j| if g[j] > g[b] { j } else { b });
+    (ipk, i_lo, i_hi)
+}
+
+/// The [`WiebeFit`] of an analysed trace `tr` with its summary `s` (None without a burn).
+/// Kept out of [`analyse`] so that the cycle-by-cycle analysis does not fit 60 curves
+/// nobody reads.
+pub fn wiebe_of(tr: &HeatReleaseTrace, s: &HeatReleaseSummary) -> Option<WiebeFit> {
+    if tr.gross_cum_j.is_empty() || s.burn_j.is_nan() || s.burn_j <= 0.0 {
+        return None;
+    }
+    let (_, i_lo, i_hi) = burn_bounds(tr);
+    let g = &tr.gross_cum_j;
+    let xb: Vec<f64> = (i_lo..=i_hi).map(|j| (g[j] - g[i_lo]) / s.burn_j).collect();
+    fit_wiebe(&tr.theta_deg[i_lo..=i_hi], &xb, s.ca10_deg, s.ca90_deg)
 }
 
 /// A whole analysis as `dieselsim heat-release` runs it: the inputs used and the results.
@@ -392,12 +410,26 @@ pub struct HeatReleaseReport {
     pub cycles: CycleStatistics,
 }
 
+/// One cycle analysed on its own.
+#[derive(Clone, Debug, Serialize)]
+pub struct CycleResult {
+    /// Cycle number as in the file.
+    pub cycle: u32,
+    /// Gross IMEP \[bar\] (None if the trace does not cover −180 … 180°).
+    pub imep_gross_bar: Option<f64>,
+    /// Burn \[J\].
+    pub burn_j: f64,
+    /// CA50 \[° ATDC\].
+    pub ca50_deg: f64,
+    /// Peak pressure in the window \[bar\].
+    pub p_max_bar: f64,
+}
+
 /// Cycle-to-cycle variation: each cycle of the file analysed on its own.
 #[derive(Clone, Debug, Serialize)]
 pub struct CycleStatistics {
-    /// Per cycle: number, gross IMEP \[bar\] (None if not covered), burn \[J\], CA50 \[° ATDC\],
-    /// peak pressure \[bar\].
-    pub per_cycle: Vec<(u32, Option<f64>, f64, f64, f64)>,
+    /// Each cycle's numbers.
+    pub per_cycle: Vec<CycleResult>,
     /// Mean and coefficient of variation (σ/mean, per cent) of the gross IMEP.
     pub imep_mean_bar: Option<f64>,
     /// COV of the gross IMEP \[%\].
@@ -437,11 +469,17 @@ fn cycle_statistics(
         let (tr, s) =
             analyse(geom, speed_rpm, window, &d.crank_deg, p, opts).map_err(|e| format!("cycle {id}: {e}"))?;
         let pk = tr.p_bar.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-        per_cycle.push((*id, s.imep_gross_bar, s.burn_j, s.ca50_deg, pk));
+        per_cycle.push(CycleResult {
+            cycle: *id,
+            imep_gross_bar: s.imep_gross_bar,
+            burn_j: s.burn_j,
+            ca50_deg: s.ca50_deg,
+            p_max_bar: pk,
+        });
     }
-    let (im, isd) = mean_std(per_cycle.iter().filter_map(|c| c.1));
-    let (_, ca50_std_deg) = mean_std(per_cycle.iter().map(|c| c.3));
-    let (_, p_max_std_bar) = mean_std(per_cycle.iter().map(|c| c.4));
+    let (im, isd) = mean_std(per_cycle.iter().filter_map(|c| c.imep_gross_bar));
+    let (_, ca50_std_deg) = mean_std(per_cycle.iter().map(|c| c.ca50_deg));
+    let (_, p_max_std_bar) = mean_std(per_cycle.iter().map(|c| c.p_max_bar));
     Ok(CycleStatistics {
         per_cycle,
         imep_mean_bar: im.is_finite().then_some(im),
@@ -512,8 +550,9 @@ pub fn run_cli(
         }
     }
     let mean = d.ensemble_mean();
-    let (tr, summary) = analyse(&case.geom, c.speed_rpm, m.window_deg(), &d.crank_deg, &mean, &opts)
+    let (tr, mut summary) = analyse(&case.geom, c.speed_rpm, m.window_deg(), &d.crank_deg, &mean, &opts)
         .map_err(|e| format!("{}: {e}", measured.display()))?;
+    summary.wiebe = wiebe_of(&tr, &summary);
     let fuel = d.inputs.fuel_energy_per_cycle_j();
     let ivc = (summary.trapped_mass_kg, summary.p_ivc_bar * 1e5);
     let cycles = cycle_statistics(&d, &case.geom, c.speed_rpm, m.window_deg(), &opts, ivc)
@@ -772,7 +811,7 @@ mod tests {
             derivative_half_width_deg: 0.4,
             ..HeatReleaseOptions::default()
         };
-        let (_, s) = analyse(&geom, 1800.0, (-120.0, 139.0), &angles, &pres, &opts).unwrap();
+        let (tr, s) = analyse(&geom, 1800.0, (-120.0, 139.0), &angles, &pres, &opts).unwrap();
         let ca = |f: f64| soc + dur * (-(1.0 - f).ln() / a).powf(1.0 / (mw + 1.0));
         println!(
             "Wiebe: burn {:.3} J (600), CA10 {:.3} ({:.3}), CA50 {:.3} ({:.3}), CA90 {:.3} ({:.3})",
@@ -787,7 +826,7 @@ mod tests {
         assert!((s.burn_j - q_tot).abs() < 0.005 * q_tot, "{}", s.burn_j);
         // The fit recovers the start, the shape and the identified a/Δθ^(m+1): with a fixed
         // at 6.908 instead of the trace's 5, Δθ = 50 (6.908/5)^(1/3) = 55.74°.
-        let w = s.wiebe.clone().expect("a fit");
+        let w = wiebe_of(&tr, &s).expect("a fit");
         let d_eq = dur * (WIEBE_A / a).powf(1.0 / (mw + 1.0));
         println!(
             "Wiebe fit: start {:.4}, duration {:.4} ({d_eq:.4}), m {:.4}, rms {:.2e}",

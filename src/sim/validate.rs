@@ -132,6 +132,10 @@ pub fn validation_rows(
     let wanted = |label: &str| only.is_none_or(|o| o.contains(&label));
     let mut sims: Vec<(String, Simulation)> = Vec::new();
     let mut add = |label: &str, m: &ModelConfig, s: ScenarioConfig| -> Result<(), SimError> {
+        // `--runs` is checked against RUNS: a run added here must be listed there.
+        if !RUNS.contains(&label) {
+            return Err(SimError::Study(format!("validation run \"{label}\" is missing from validate::RUNS")));
+        }
         if !wanted(label) {
             return Ok(());
         }
