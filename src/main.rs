@@ -106,8 +106,8 @@ enum Command {
     /// Solver studies: `tolerance` (error and cost against rtol and step size), `solvers`
     /// (every method at one tolerance, serial and on several threads) or `scaling`.
     Study {
-        /// `tolerance`, `solvers` or `scaling` (1–16-cylinder engines derived from the model,
-        /// sparse vs dense).
+        /// `tolerance`, `solvers` or `scaling` (1–16-cylinder engines derived from the model:
+        /// BDF sparse vs dense, Tsit45, RK4).
         kind: String,
         /// Engine model file (default: embedded MWM).
         #[arg(long)]
@@ -118,10 +118,11 @@ enum Command {
         /// Override the scenario's duration \[s\] (default 2 s to keep the study short).
         #[arg(long, default_value_t = 2.0)]
         duration_s: f64,
-        /// Methods, comma separated (bdf, tr_bdf2, esdirk34, tsit45, rk4, rk4_grid, and cvode in a build with the `cvode`
-        /// feature, where it is also in the default list).
-        #[arg(long, default_value = STUDY_METHODS)]
-        methods: String,
+        /// Methods of the tolerance and solver studies, comma separated (bdf, tr_bdf2, esdirk34, tsit45, rk4, rk4_grid,
+        /// and cvode in a build with the `cvode` feature). Default: bdf,tr_bdf2,esdirk34,tsit45,rk4 (and cvode where
+        /// built). The scaling study runs its own fixed cases (BDF with three linear algebras, Tsit45, RK4 at 1 °CA).
+        #[arg(long)]
+        methods: Option<String>,
         /// Threads for the independent runs.
         #[arg(long, default_value_t = 2)]
         threads: usize,
@@ -666,8 +667,11 @@ fn run(cli: Cli) -> Result<ExitCode, String> {
             let (m, mut s, dir) = load_inputs(&model, &scenario).map_err(|e| e.to_string())?;
             s.duration_s = duration_s;
             let sim = Simulation::new(&m, &s, dir.as_deref()).map_err(|e| e.to_string())?;
+            if kind == "scaling" && methods.is_some() {
+                return Err("study scaling: --methods is for the tolerance and solver studies (the scaling study runs its fixed cases: BDF sparse, sparse_faer and dense, Tsit45, RK4 at 1 °CA)".into());
+            }
             let mut ms = Vec::new();
-            for name in methods.split(',') {
+            for name in methods.as_deref().unwrap_or(STUDY_METHODS).split(',') {
                 ms.push(parse_method("--methods", name.trim())?);
             }
             let text = match kind.as_str() {

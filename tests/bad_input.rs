@@ -340,3 +340,26 @@ fn sensitivity_options_are_checked_before_any_run() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// `study scaling` runs fixed cases: `--methods` given to it is an error, not silently
+/// ignored (the tolerance study keeps reading it: an unknown method there is named).
+#[test]
+fn study_options_that_do_not_apply_are_refused() {
+    let dir = std::env::temp_dir().join(format!("dieselsim_study_bad_{}", std::process::id()));
+    for (args, want) in [
+        (vec!["scaling", "--methods", "bdf"], "study scaling: --methods is for the tolerance and solver studies"),
+        (vec!["tolerance", "--methods", "bdf,euler"], "euler"),
+    ] {
+        let out = Command::new(env!("CARGO_BIN_EXE_dieselsim"))
+            .arg("study")
+            .args(&args)
+            .arg("--out")
+            .arg(&dir)
+            .output()
+            .expect("binary runs");
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success() && !stderr.contains("panicked"), "{args:?}: {stderr}");
+        assert!(stderr.contains(want), "{args:?}: {stderr}");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

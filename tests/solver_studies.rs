@@ -189,9 +189,10 @@ fn fixed_pivot_lu_agrees_with_faers_lu_and_keeps_its_pivots_on_the_mwm() {
 }
 
 /// The scaling study on 1- and 2-cylinder engines (2 steady cycles, one run each): every
-/// accepted step is counted once, near a firing or not, identically for the three linear
-/// algebras (the same steps), and a firing takes tens of steps (the premixed burn alone is
-/// 0.1–0.2 °CA steps over about 5 °CA).
+/// accepted step is counted once, near a firing or not, for every case; a BDF firing takes
+/// tens of steps (the premixed burn alone is 0.1–0.2 °CA steps over about 5 °CA), an RK4
+/// firing its 20 steps of 1 °CA and a few cut short at events; every case's cycles are
+/// within 0.1 bar (max pressure) and 0.05 bar (imep) of the BDF sparse run's.
 #[test]
 fn scaling_study_splits_the_steps_into_firings_and_the_rest() {
     let m = config::default_model();
@@ -202,14 +203,27 @@ fn scaling_study_splits_the_steps_into_firings_and_the_rest() {
     let j: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("scaling.json")).unwrap()).unwrap();
     let rows = j["rows"].as_array().unwrap();
-    assert_eq!(rows.len(), 6);
+    assert_eq!(rows.len(), 2 * dieselsim::sim::study::SCALING_CASES.len());
     for r in rows {
         let f = |k: &str| r[k].as_f64().unwrap();
         let (n, cycles) = (f("cylinders"), f("cycles"));
         let total = f("steps_per_cycle") * cycles;
         let split = f("steps_per_firing") * n * cycles + f("other_steps_per_cycle") * cycles;
         assert!((total - split).abs() < 1e-9 * total, "{r}");
-        assert!(f("steps_per_firing") > 20.0, "{r}");
+        match r["method"].as_str().unwrap() {
+            "bdf" => assert!(f("steps_per_firing") > 20.0, "{r}"),
+            // 1 °CA steps over the 20 °CA window, plus the steps cut short at its events
+            "rk4_fixed" => assert!((20.0..26.0).contains(&f("steps_per_firing")), "{r}"),
+            _ => {}
+        }
+        // every case is compared with the BDF sparse run at the accuracy the bar asks for
+        assert!(f("imep_diff_vs_bdf_bar") < 0.05 && f("pmax_diff_vs_bdf_bar") < 0.1, "{r}");
+        if r["case"] == "bdf sparse" {
+            assert_eq!(f("pmax_diff_vs_bdf_bar"), 0.0);
+        }
     }
+    let ratios = &j["per_cylinder_cost_ratio_16_over_6"];
+    assert_eq!(ratios.as_object().unwrap().len(), dieselsim::sim::study::SCALING_CASES.len());
+    assert!(ratios["bdf sparse"].is_null(), "no 6- and 16-cylinder runs here: {ratios}");
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -605,7 +605,12 @@ pub struct ScalingRow {
     pub cylinders: usize,
     /// States.
     pub states: usize,
-    /// `sparse` (fixed-pivot LU), `sparse_faer` (faer's LU) or `dense`.
+    /// The case's label in [`SCALING_CASES`] (`bdf sparse`, `tsit45`, `rk4 1°`, ...).
+    pub case: String,
+    /// Integration method (`bdf`, `tsit45`, `rk4_fixed`).
+    pub method: String,
+    /// `sparse` (fixed-pivot LU), `sparse_faer` (faer's LU) or `dense`; `none` for the
+    /// explicit methods, which solve no linear system.
     pub linear_algebra: String,
     /// Cycles integrated.
     pub cycles: usize,
@@ -625,10 +630,50 @@ pub struct ScalingRow {
     pub steps_per_firing: f64,
     /// The other accepted steps, per cycle.
     pub other_steps_per_cycle: f64,
+    /// Largest difference in per-cycle imep from the BDF sparse run of the same engine
+    /// \[bar\] (0 for that run): the rows compare costs at this accuracy. (The steady
+    /// search holds the speed, so the speed is not compared.)
+    pub imep_diff_vs_bdf_bar: f64,
+    /// Largest difference in per-cycle, per-cylinder max pressure from the BDF sparse run
+    /// \[bar\].
+    pub pmax_diff_vs_bdf_bar: f64,
+}
+
+/// The scaling study's cases: label, method, linear algebra, fixed step \[°CA\]. BDF (rtol
+/// 1e-6) with the three linear algebras, and the two methods that solve no linear system:
+/// Tsit45 (rtol 1e-6) and RK4 at 1 °CA, the step at which the tolerance study finds the
+/// fixed-step scheme within 0.1 rpm and 0.1 bar of the reference. Why the explicit methods:
+/// BDF's steps per cycle grow with the number of firings (every firing shortens the one
+/// global step), a fixed crank-angle step does not, so the two bound how the cost of one
+/// state vector can scale.
+pub const SCALING_CASES: [(&str, crate::solver::Method, crate::solver::LinearAlgebra, f64); 5] = {
+    use crate::solver::{LinearAlgebra as L, Method as M};
+    [
+        ("bdf sparse", M::Bdf, L::Sparse, 0.0),
+        ("bdf sparse_faer", M::Bdf, L::SparseFaer, 0.0),
+        ("bdf dense", M::Bdf, L::Dense, 0.0),
+        ("tsit45", M::Tsit45, L::Sparse, 0.0),
+        ("rk4 1°", M::Rk4Fixed, L::Sparse, 1.0),
+    ]
+};
+
+/// Largest per-cycle imep \[bar\] and per-cylinder pmax \[bar\] differences between two
+/// runs' cycles, cycle by cycle (as many as both have).
+fn cycle_differences(a: &[crate::sim::CycleRecord], b: &[crate::sim::CycleRecord]) -> (f64, f64) {
+    let mut imep: f64 = 0.0;
+    let mut pmax: f64 = 0.0;
+    for (x, y) in a.iter().zip(b) {
+        imep = imep.max((x.imep_bar - y.imep_bar).abs());
+        for (p, q) in x.pmax_bar.iter().zip(&y.pmax_bar) {
+            pmax = pmax.max((p - q).abs());
+        }
+    }
+    (imep, pmax)
 }
 
 /// `dieselsim study scaling`: cost per simulated cycle of derived engines of 1, 2, 4, 6, 8,
-/// 12 and 16 cylinders, sparse (fixed-pivot and faer LU) against dense linear algebra, on a fixed number of steady
+/// 12 and 16 cylinders, sparse (fixed-pivot and faer LU) against dense linear algebra, and
+/// the explicit Tsit45 and fixed-step RK4 ([`SCALING_CASES`]), on a fixed number of steady
 /// cycles at the base scenario's initial point. Each case runs `repeats` times and its cost is
 /// the fastest run. Why: on a shared 2-core VM single wall times vary by ±30 %; one run per
 /// case once gave a 6-cylinder cost 38 % above the previous session's and a per-cylinder ratio
@@ -642,21 +687,21 @@ pub fn scaling_study(
     repeats: usize,
     out: &std::path::Path,
 ) -> Result<String, crate::error::SimError> {
-    use crate::solver::LinearAlgebra;
-    let mut rows_out = Vec::new();
+    let mut rows_out: Vec<ScalingRow> = Vec::new();
     for &n in cylinders {
         let m = derived_model(model, n);
         let issues = crate::config::validate_model(&m);
         if !issues.is_empty() {
             return Err(crate::error::ConfigError { file: format!("(derived {n}-cylinder model)"), issues }.into());
         }
-        for (la, name) in [
-            (LinearAlgebra::Sparse, "sparse"),
-            (LinearAlgebra::SparseFaer, "sparse_faer"),
-            (LinearAlgebra::Dense, "dense"),
-        ] {
+        let mut bdf_cycles: Option<Vec<crate::sim::CycleRecord>> = None;
+        for (name, method, la, step_deg) in SCALING_CASES {
             let mut sim = Simulation::new(&m, scenario, model_dir)?;
+            sim.solver.method = method;
             sim.solver.linear_algebra = la;
+            if method.is_fixed_step() {
+                sim.solver.step_deg = step_deg;
+            }
             sim.steady.max_cycles = cycles;
             sim.steady.tolerance = 0.0;
             let runs: Vec<_> = (0..repeats.max(1)).map(|_| sim.steady_only()).collect();
@@ -669,11 +714,25 @@ pub fn scaling_study(
             }
             let wall_repeats_s: Vec<f64> = runs.iter().map(|o| o.stats.wall_time_s).collect();
             let done = r.steady_cycles.len().max(1);
+            // The search's own verdict is always "not reached" (tolerance 0); a run that
+            // stopped short of its cycles failed.
+            if r.steady_cycles.len() < cycles {
+                let why = r.error.as_ref().map(|e| e.to_string()).unwrap_or_default();
+                return Err(crate::error::SimError::Study(format!(
+                    "scaling: the {n}-cylinder {name} case stopped after {} of {cycles} cycles: {why}",
+                    r.steady_cycles.len()
+                )));
+            }
             let w = wall_repeats_s.iter().copied().fold(f64::INFINITY, f64::min) / done as f64;
+            let base = bdf_cycles.get_or_insert_with(|| r.steady_cycles.clone());
+            let (imep_diff, pmax_diff) = cycle_differences(base, &r.steady_cycles);
+            let explicit = matches!(method, crate::solver::Method::Tsit45) || method.is_fixed_step();
             rows_out.push(ScalingRow {
                 cylinders: n,
                 states: sim.engine.layout.n,
-                linear_algebra: name.into(),
+                case: name.into(),
+                method: method.name().into(),
+                linear_algebra: if explicit { "none".into() } else { name.trim_start_matches("bdf ").into() },
                 cycles: done,
                 wall_per_cycle_s: w,
                 wall_repeats_s,
@@ -682,21 +741,25 @@ pub fn scaling_study(
                 lu_pivot_fallbacks: r.stats.lu_pivot_fallbacks,
                 steps_per_firing: r.steps_near_firing as f64 / (done * n) as f64,
                 other_steps_per_cycle: r.steps_elsewhere as f64 / done as f64,
+                imep_diff_vs_bdf_bar: imep_diff,
+                pmax_diff_vs_bdf_bar: pmax_diff,
             });
         }
     }
     std::fs::create_dir_all(out).map_err(|e| io(out, e))?;
     let mut csv = String::from(
-        "cylinders,states,linear_algebra,cycles,wall_per_cycle_s,wall_per_cycle_per_cylinder_s,steps_per_cycle,lu_pivot_fallbacks,steps_per_firing,other_steps_per_cycle\n",
+        "cylinders,states,case,method,linear_algebra,cycles,wall_per_cycle_s,wall_per_cycle_per_cylinder_s,steps_per_cycle,lu_pivot_fallbacks,steps_per_firing,other_steps_per_cycle,imep_diff_vs_bdf_bar,pmax_diff_vs_bdf_bar\n",
     );
     let mut text = String::from(
-        "cyl states  la           s/cycle   s/cycle/cyl  steps/cycle  LU fallbacks  steps/firing  other steps/cycle\n",
+        "cyl states  case             s/cycle   s/cycle/cyl  steps/cycle  LU fallbacks  steps/firing  other steps/cycle  Δimep vs bdf [bar]  Δpmax vs bdf [bar]\n",
     );
     for r in &rows_out {
         csv.push_str(&format!(
-            "{},{},{},{},{},{},{},{},{},{}\n",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
             r.cylinders,
             r.states,
+            r.case,
+            r.method,
             r.linear_algebra,
             r.cycles,
             r.wall_per_cycle_s,
@@ -704,36 +767,52 @@ pub fn scaling_study(
             r.steps_per_cycle,
             r.lu_pivot_fallbacks,
             r.steps_per_firing,
-            r.other_steps_per_cycle
+            r.other_steps_per_cycle,
+            r.imep_diff_vs_bdf_bar,
+            r.pmax_diff_vs_bdf_bar
         ));
         text.push_str(&format!(
-            "{:>3} {:>6}  {:<11} {:>9.4} {:>12.5} {:>12.0} {:>13} {:>13.1} {:>18.1}\n",
+            "{:>3} {:>6}  {:<15} {:>9.4} {:>12.5} {:>12.0} {:>13} {:>13.1} {:>18.1} {:>18.2e} {:>19.2e}\n",
             r.cylinders,
             r.states,
-            r.linear_algebra,
+            r.case,
             r.wall_per_cycle_s,
             r.wall_per_cycle_per_cylinder_s,
             r.steps_per_cycle,
             r.lu_pivot_fallbacks,
             r.steps_per_firing,
-            r.other_steps_per_cycle
+            r.other_steps_per_cycle,
+            r.imep_diff_vs_bdf_bar,
+            r.pmax_diff_vs_bdf_bar
         ));
     }
-    let per_cyl = |n: usize| {
-        rows_out
-            .iter()
-            .find(|r| r.cylinders == n && r.linear_algebra == "sparse")
-            .map(|r| r.wall_per_cycle_per_cylinder_s)
-    };
-    let ratio = match (per_cyl(6), per_cyl(16)) {
-        (Some(a), Some(b)) => Some(b / a),
-        _ => None,
-    };
-    text.push_str(&format!("sparse per-cylinder cost ratio 16/6 cylinders: {ratio:?}\n"));
+    // The bar's measure: cost per cycle and cylinder, 16 cylinders over 6, per case.
+    let ratios: Vec<(&str, Option<f64>)> = SCALING_CASES
+        .iter()
+        .map(|(case, ..)| {
+            let per_cyl = |n: usize| {
+                rows_out.iter().find(|r| r.cylinders == n && r.case == *case).map(|r| r.wall_per_cycle_per_cylinder_s)
+            };
+            (*case, per_cyl(6).zip(per_cyl(16)).map(|(a, b)| b / a))
+        })
+        .collect();
+    for (case, ratio) in &ratios {
+        match ratio {
+            Some(x) => text.push_str(&format!("{case}: per-cylinder cost ratio 16/6 cylinders {x:.3}\n")),
+            None => text.push_str(&format!("{case}: per-cylinder cost ratio 16/6 cylinders: not run\n")),
+        }
+    }
     let p = out.join("scaling.csv");
     std::fs::write(&p, csv).map_err(|e| io(&p, e))?;
     let p = out.join("scaling.json");
-    let j = serde_json::json!({ "rows": rows_out, "per_cylinder_cost_ratio_16_over_6_sparse": ratio });
+    let by_case: serde_json::Map<String, serde_json::Value> =
+        ratios.iter().map(|(case, ratio)| (case.to_string(), serde_json::json!(ratio))).collect();
+    let sparse = ratios.iter().find(|(c, _)| *c == "bdf sparse").and_then(|(_, r)| *r);
+    let j = serde_json::json!({
+        "rows": rows_out,
+        "per_cylinder_cost_ratio_16_over_6_sparse": sparse,
+        "per_cylinder_cost_ratio_16_over_6": by_case,
+    });
     std::fs::write(&p, serde_json::to_string_pretty(&j).unwrap_or_default()).map_err(|e| io(&p, e))?;
     Ok(text)
 }
