@@ -326,17 +326,7 @@ fn sensitivity_options_are_checked_before_any_run() {
         (vec!["--runs", "bogus"], "--runs: \"bogus\" is not a validation run"),
         (vec!["--params", "/governor/nope"], "--params: /governor/nope: no such field in the model"),
     ] {
-        let out = Command::new(env!("CARGO_BIN_EXE_dieselsim"))
-            .current_dir(env!("CARGO_MANIFEST_DIR"))
-            .arg("sensitivity")
-            .args(&args)
-            .arg("--out")
-            .arg(&dir)
-            .output()
-            .expect("binary runs");
-        let stderr = String::from_utf8_lossy(&out.stderr);
-        assert!(!out.status.success() && !stderr.contains("panicked"), "{args:?}: {stderr}");
-        assert!(stderr.contains(want), "{args:?}: {stderr}");
+        cli_fails_with(&[&["sensitivity"], &args[..], &["--out", dir.to_str().unwrap()]].concat(), want);
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
@@ -350,16 +340,19 @@ fn study_options_that_do_not_apply_are_refused() {
         (vec!["scaling", "--methods", "bdf"], "study scaling: --methods is for the tolerance and solver studies"),
         (vec!["tolerance", "--methods", "bdf,euler"], "euler"),
     ] {
-        let out = Command::new(env!("CARGO_BIN_EXE_dieselsim"))
-            .arg("study")
-            .args(&args)
-            .arg("--out")
-            .arg(&dir)
-            .output()
-            .expect("binary runs");
-        let stderr = String::from_utf8_lossy(&out.stderr);
-        assert!(!out.status.success() && !stderr.contains("panicked"), "{args:?}: {stderr}");
-        assert!(stderr.contains(want), "{args:?}: {stderr}");
+        cli_fails_with(&[&["study"], &args[..], &["--out", dir.to_str().unwrap()]].concat(), want);
     }
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The command line with `args` (run in the repository) fails without a panic and says `want`.
+fn cli_fails_with(args: &[&str], want: &str) {
+    let out = Command::new(env!("CARGO_BIN_EXE_dieselsim"))
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .args(args)
+        .output()
+        .expect("binary runs");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success() && !stderr.contains("panicked"), "{args:?}: {stderr}");
+    assert!(stderr.contains(want), "{args:?}: {stderr}");
 }
