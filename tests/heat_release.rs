@@ -107,6 +107,16 @@ fn the_motored_diagnosis_corrects_the_fired_trace_and_it_then_closes_against_the
     println!("cycle by cycle: IMEP {im:.4} bar, COV {cov:.3} %, σ CA50 {:.3}°", f(&cs["ca50_std_deg"]));
     assert!((im - imep(cor)).abs() < 1e-9 * im, "{im} vs {}", imep(cor));
     assert!(cov > 0.0 && cov < 5.0, "COV {cov}");
+    // Every cycle on its own releases about its fuel's energy (0.8–1.2: the ensemble's bounds
+    // widened by one cycle's noise) and burns half of it within 10° of the ensemble's CA50.
+    // Until the single-zone properties were held inside the fits' range, three cycles whose
+    // IVC sample lies near zero pressure read 6.8e12 J and CA50 at 18.9°.
+    let fuel = f(&cor["fuel_energy_j"]);
+    for c in cs["per_cycle"].as_array().unwrap() {
+        let b = f(&c["burn_j"]) / fuel;
+        assert!((0.8..=1.2).contains(&b), "cycle {}: burn / fuel energy {b}", c["cycle"]);
+        assert!((f(&c["ca50_deg"]) - ca50).abs() < 10.0, "cycle {}: CA50 {}", c["cycle"], c["ca50_deg"]);
+    }
     // 3. The same corrections on the motored trace halve its apparent (spurious) release.
     let mot_csv = dir.join("motored.csv");
     import_cli(&motored, &mot_csv, 1, 60, YanmarTrace::Motored).unwrap();

@@ -30,7 +30,7 @@
 use super::closed::{MotoredHeatTransfer, heat_transfer_area};
 use crate::physics::heat_transfer::{Woschni, WoschniPhase, WoschniReference};
 use crate::physics::kinematics::CrankGeometry;
-use crate::thermo::GasModel;
+use crate::thermo::{GasModel, T_MAX_INVERSION, T_MIN_INVERSION};
 use serde::Serialize;
 
 /// Woschni's C2 for direct-injection engines \[m/(s K)\] (Heywood 1988 eq. 12.19).
@@ -246,8 +246,10 @@ pub fn analyse(
     let omega = speed_rpm * std::f64::consts::PI / 30.0;
     let sp = 2.0 * geom.stroke * speed_rpm / 60.0;
     let woschni = Woschni { c2_compression: 0.0, c2_combustion: WOSCHNI_C2_DI, ..Woschni::default() };
-    let reference =
-        WoschniReference { v_d_m3: geom.swept_volume(), p_r_pa: p[first], t_r_k: opts.t_ivc_k, v_r_m3: v_ivc };
+    // The reference state is the IVC state the mass came from: for one cycle of a noisy
+    // trace, the ensemble's (its own IVC sample can be near zero, which scaled Woschni's
+    // combustion term, ∝ (p − p_mot)/p_r, without bound).
+    let reference = WoschniReference { v_d_m3: geom.swept_volume(), p_r_pa: p_ivc, t_r_k: opts.t_ivc_k, v_r_m3: v_ivc };
     let rad = std::f64::consts::PI / 180.0;
     let mut tr = HeatReleaseTrace::default();
     for i in first..=last {
@@ -256,7 +258,12 @@ pub fn analyse(
         let dv = geom.dv_dtheta(thr); // m³/rad
         let dp = (0..=2 * k).map(|j| w[j] * p[i + j - k]).sum::<f64>() / (h * rad); // Pa/rad
         let t = p[i] * v / (m * r);
-        let g = gas.gamma(t, 0.0);
+        // Properties and wall heat at a temperature inside the fits' range: one cycle's
+        // sample can be near or below zero pressure (±0.4 bar of sensor noise near BDC in the
+        // Yanmar fired file), i.e. T ≤ 0, where γ(T) of the continued fits passes through
+        // 1 and 1/(γ − 1) through infinity. The ensemble's T never leaves the range.
+        let t_prop = t.clamp(T_MIN_INVERSION, T_MAX_INVERSION);
+        let g = gas.gamma(t_prop, 0.0);
         let net = (g / (g - 1.0) * p[i] * dv + v * dp / (g - 1.0)) * rad;
         let wall = match &opts.wall {
             Some(ht) => {
@@ -265,8 +272,8 @@ pub fn analyse(
                     _ => WoschniPhase::Compression,
                 };
                 let p_mot = woschni.motored_pressure(p_ivc, v_ivc, v);
-                let hc = woschni.h(phase, geom.bore, p[i], t, sp, p_mot, &reference);
-                hc * heat_transfer_area(geom, v) * ht.scale * (t - ht.t_wall_k) / omega * rad
+                let hc = woschni.h(phase, geom.bore, p[i].max(0.0), t_prop, sp, p_mot, &reference);
+                hc * heat_transfer_area(geom, v) * ht.scale * (t_prop - ht.t_wall_k) / omega * rad
             }
             None => 0.0,
         };
@@ -760,6 +767,56 @@ mod tests {
         assert!(sn.max_abs_gross_cum_j < 0.25 * sum.max_abs_gross_cum_j, "{}", sn.max_abs_gross_cum_j);
         assert!((sum.trapped_mass_kg - s.mass_ivc_kg).abs() < 1e-12 * s.mass_ivc_kg);
         assert_eq!(tr.theta_deg.len(), tr.gross_cum_j.len());
+    }
+
+    /// One cycle of a noisy file analysed with the ensemble's IVC state (as the cycle-by-cycle
+    /// statistics do): a sample at zero pressure in its compression (T = pV/(mR) = 0 there)
+    /// moves the model trace's release by a bounded amount. The properties are taken inside the
+    /// fits' range and Woschni's reference from the IVC state; before, γ(0 K) of the continued
+    /// fits made such a cycle release about 1e12 J.
+    #[test]
+    fn a_zero_pressure_sample_in_one_cycle_gives_a_bounded_release() {
+        let geom = yanmar();
+        let ht = MotoredHeatTransfer { t_wall_k: 400.0, scale: 1.0 };
+        let case = ClosedMotoredCase {
+            geom: geom.clone(),
+            ivc_deg: -122.0,
+            evo_deg: 144.0,
+            speed_rpm: 1800.0,
+            p_ivc_pa: 1.0e5,
+            t_ivc_k: 320.0,
+            heat: Some(ht.clone()),
+            blowby_cda_m2: 0.0,
+            p_crankcase_pa: 1.0e5,
+        };
+        let angles: Vec<f64> = (0..=1330).map(|i| -122.0 + 0.2 * i as f64).collect();
+        let s = solve_closed_motored(&case, &angles, 1e-10).unwrap();
+        let clean: Vec<f64> = s.p_pa.iter().map(|p| p * 1e-5).collect();
+        let i0 = angles.iter().position(|a| (*a + 120.0).abs() < 1e-9).unwrap();
+        let opts = HeatReleaseOptions {
+            t_ivc_k: s.t_k[i0],
+            wall: Some(ht),
+            combustion_start_deg: Some(-10.0),
+            ..HeatReleaseOptions::default()
+        };
+        let (_, base) = analyse(&geom, 1800.0, (-120.0, 139.0), &angles, &clean, &opts).unwrap();
+        // The ensemble's IVC state, and a cycle whose first window sample (the IVC sample a
+        // cycle's own analysis would take its reference from) and one more read 0 bar.
+        let ivc = (base.trapped_mass_kg, base.p_ivc_bar * 1e5);
+        let one = HeatReleaseOptions { ivc_state: Some(ivc), ..opts.clone() };
+        let mut noisy = clean.clone();
+        let i_mid = angles.iter().position(|a| (*a + 90.0).abs() < 1e-9).unwrap();
+        noisy[i0] = 0.0;
+        noisy[i_mid] = 0.0;
+        let (tr, sum) = analyse(&geom, 1800.0, (-120.0, 139.0), &angles, &noisy, &one).unwrap();
+        println!("zero samples: gross {:.3} J (clean {:.3} J), burn {:.3} J", sum.gross_j, base.gross_j, sum.burn_j);
+        assert!(tr.gamma.iter().all(|g| *g > 1.2 && *g < 1.45), "γ left the gas's range");
+        // Mid-window, a 1 bar dip is V Δp/(γ − 1) in and out again within the derivative
+        // filter's ±1° (its weights sum to zero) plus the p dV of one sample, under 1 J; at
+        // the window's first sample only the second half is inside: at most half of
+        // V_IVC Δp/(γ − 1) ≈ 4e-4 m³ · 1e5 Pa / 0.4 = 100 J.
+        assert!((sum.gross_j - base.gross_j).abs() < 50.0, "{} vs {}", sum.gross_j, base.gross_j);
+        assert!(sum.max_abs_gross_cum_j < 200.0, "{}", sum.max_abs_gross_cum_j);
     }
 
     /// A trace made by integrating the same first law forward with a prescribed Wiebe release
