@@ -111,6 +111,13 @@ fn the_motored_diagnosis_corrects_the_fired_trace_and_it_then_closes_against_the
     // widened by one cycle's noise) and burns half of it within 10° of the ensemble's CA50.
     // Until the single-zone properties were held inside the fits' range, three cycles whose
     // IVC sample lies near zero pressure read 6.8e12 J and CA50 at 18.9°.
+    // Read between the ensemble's burn bounds, the cycles' burns average to the ensemble's
+    // (at fixed bounds the burn is linear in p but for γ(T)).
+    let burns: Vec<f64> = cs["per_cycle"].as_array().unwrap().iter().map(|c| f(&c["burn_j"])).collect();
+    let mean_burn = burns.iter().sum::<f64>() / burns.len() as f64;
+    let ens_burn = f(&s["burn_j"]);
+    println!("cycle by cycle: burn {mean_burn:.3} J (ensemble {ens_burn:.3} J)");
+    assert!((mean_burn - ens_burn).abs() < 5e-3 * ens_burn, "{mean_burn} vs {ens_burn}");
     let fuel = f(&cor["fuel_energy_j"]);
     for c in cs["per_cycle"].as_array().unwrap() {
         let b = f(&c["burn_j"]) / fuel;

@@ -55,6 +55,11 @@ pub struct HeatReleaseOptions {
     /// \[Pa\], the Woschni reference). The cycle-by-cycle analysis takes the ensemble's: a single
     /// cycle's sample at IVC carries the sensor's full noise.
     pub ivc_state: Option<(f64, f64)>,
+    /// The burn's start and end \[° ATDC\] to use instead of the trace's own (the minimum of
+    /// the gross cumulative before the peak rate and its maximum after it). The cycle-by-cycle
+    /// analysis takes the ensemble's: the maximum of one cycle's noisy cumulative is biased
+    /// high by its noise (2.7 % on the Yanmar fired file).
+    pub burn_bounds_deg: Option<(f64, f64)>,
 }
 
 impl Default for HeatReleaseOptions {
@@ -67,6 +72,7 @@ impl Default for HeatReleaseOptions {
             pegging_offset_bar: 0.0,
             derivative_half_width_deg: 1.0,
             ivc_state: None,
+            burn_bounds_deg: None,
         }
     }
 }
@@ -114,6 +120,8 @@ pub struct HeatReleaseSummary {
     /// Gross release from the minimum of its cumulative before the peak rate to the maximum
     /// after it: the burn's heat release \[J\].
     pub burn_j: f64,
+    /// Where the burn starts and ends \[° ATDC\] (see [`HeatReleaseOptions::burn_bounds_deg`]).
+    pub burn_bounds_deg: (f64, f64),
     /// Largest |gross cumulative| over the window \[J\]: a motored trace's analysis error.
     pub max_abs_gross_cum_j: f64,
     /// Peak gross rate \[J/°\] and where \[° ATDC\].
@@ -297,7 +305,16 @@ pub fn analyse(
     tr.gross_cum_j = cum(&tr.gross_j_per_deg);
     let wall_cum = cum(&tr.wall_j_per_deg);
     let last_of = |v: &[f64]| v.last().copied().unwrap_or(0.0);
-    let (ipk, i_lo, i_hi) = burn_bounds(&tr);
+    let (ipk, mut i_lo, mut i_hi) = burn_bounds(&tr);
+    if let Some((a, b)) = opts.burn_bounds_deg {
+        // The samples nearest the given angles (the cycles share the ensemble's grid).
+        let nearest = |x: f64| {
+            (0..tr.theta_deg.len())
+                .min_by(|&i, &j| (tr.theta_deg[i] - x).abs().total_cmp(&(tr.theta_deg[j] - x).abs()))
+                .unwrap_or(0)
+        };
+        (i_lo, i_hi) = (nearest(a), nearest(b));
+    }
     let g = &tr.gross_cum_j;
     let burn = g[i_hi] - g[i_lo];
     let crossing = |f: f64| {
@@ -337,6 +354,7 @@ pub fn analyse(
         wall_j: last_of(&wall_cum),
         gross_j: last_of(&tr.gross_cum_j),
         burn_j: burn,
+        burn_bounds_deg: (tr.theta_deg[i_lo], tr.theta_deg[i_hi]),
         max_abs_gross_cum_j: g.iter().fold(0.0_f64, |a, x| a.max(x.abs())),
         peak_rate_j_per_deg: tr.gross_j_per_deg[ipk],
         peak_rate_deg: tr.theta_deg[ipk],
@@ -460,7 +478,8 @@ fn mean_std(v: impl Iterator<Item = f64>) -> (f64, f64) {
 /// Analyse every cycle of `d` on its own with the options of the ensemble analysis and the
 /// ensemble's IVC state `ivc` (trapped mass \[kg\], pressure \[Pa\]): a cycle's own pressure at
 /// IVC is one sample, and in the Yanmar fired file single samples near BDC scatter by
-/// ±0.4 bar (one cycle's pegging-corrected IVC pressure is negative).
+/// ±0.4 bar (one cycle's pegging-corrected IVC pressure is negative); and with the
+/// ensemble's burn bounds \[° ATDC\], between which each cycle's burn and CA50 are read.
 fn cycle_statistics(
     d: &super::PressureData,
     geom: &CrankGeometry,
@@ -468,8 +487,9 @@ fn cycle_statistics(
     window: (f64, f64),
     opts: &HeatReleaseOptions,
     ivc: (f64, f64),
+    burn_bounds: (f64, f64),
 ) -> Result<CycleStatistics, String> {
-    let opts = HeatReleaseOptions { ivc_state: Some(ivc), ..opts.clone() };
+    let opts = HeatReleaseOptions { ivc_state: Some(ivc), burn_bounds_deg: Some(burn_bounds), ..opts.clone() };
     let opts = &opts;
     let mut per_cycle = Vec::new();
     for (id, p) in d.cycle_ids.iter().zip(&d.p_bar) {
@@ -546,6 +566,7 @@ pub fn run_cli(
         pegging_offset_bar: ov.pegging_offset_bar.unwrap_or(v.0[4]),
         derivative_half_width_deg: ov.derivative_half_width_deg.unwrap_or(1.0),
         ivc_state: None,
+        burn_bounds_deg: None,
     };
     for (flag, x, lo, hi) in [
         ("--tdc-offset-deg", opts.tdc_offset_deg, -10.0, 10.0),
@@ -562,7 +583,7 @@ pub fn run_cli(
     summary.wiebe = wiebe_of(&tr, &summary);
     let fuel = d.inputs.fuel_energy_per_cycle_j();
     let ivc = (summary.trapped_mass_kg, summary.p_ivc_bar * 1e5);
-    let cycles = cycle_statistics(&d, &case.geom, c.speed_rpm, m.window_deg(), &opts, ivc)
+    let cycles = cycle_statistics(&d, &case.geom, c.speed_rpm, m.window_deg(), &opts, ivc, summary.burn_bounds_deg)
         .map_err(|e| format!("{}: {e}", measured.display()))?;
     let report = HeatReleaseReport {
         model_file: model.display().to_string(),
