@@ -727,7 +727,7 @@ pub fn summary_text(r: &HeatReleaseReport, out: &std::path::Path) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::pressure::closed::{ClosedMotoredCase, solve_closed_motored};
+    use crate::pressure::closed::{ClosedMotoredCase, ClosedMotoredSolution, solve_closed_motored};
 
     fn yanmar() -> CrankGeometry {
         CrankGeometry::new(0.086, 0.075, 0.118, 21.2)
@@ -745,10 +745,10 @@ mod tests {
         }
     }
 
-    /// The analysis of the closed-cycle model's own motored trace (same gas, same Woschni)
-    /// returns its wall heat: gross release ≈ 0 while the wall takes tens of joules.
-    #[test]
-    fn analysing_the_models_motored_trace_returns_its_own_wall_heat() {
+    /// The closed-cycle model's motored trace of the Yanmar's geometry (IVC −122°, EVO 144°,
+    /// 1800 rpm, 1 bar and 320 K at IVC, Woschni to a 400 K wall), sampled every 0.2°: the
+    /// geometry, the heat transfer, the angles and the solution.
+    fn model_motored_trace() -> (CrankGeometry, MotoredHeatTransfer, Vec<f64>, ClosedMotoredSolution) {
         let geom = yanmar();
         let ht = MotoredHeatTransfer { t_wall_k: 400.0, scale: 1.0 };
         let case = ClosedMotoredCase {
@@ -764,6 +764,14 @@ mod tests {
         };
         let angles: Vec<f64> = (0..=1330).map(|i| -122.0 + 0.2 * i as f64).collect();
         let s = solve_closed_motored(&case, &angles, 1e-10).unwrap();
+        (geom, ht, angles, s)
+    }
+
+    /// The analysis of the closed-cycle model's own motored trace (same gas, same Woschni)
+    /// returns its wall heat: gross release ≈ 0 while the wall takes tens of joules.
+    #[test]
+    fn analysing_the_models_motored_trace_returns_its_own_wall_heat() {
+        let (geom, ht, angles, s) = model_motored_trace();
         let p_bar: Vec<f64> = s.p_pa.iter().map(|p| p * 1e-5).collect();
         // The window starts 2° after IVC (room for the derivative filter), where the model's
         // temperature fixes the same trapped mass.
@@ -797,21 +805,7 @@ mod tests {
     /// fits made such a cycle release about 1e12 J.
     #[test]
     fn a_zero_pressure_sample_in_one_cycle_gives_a_bounded_release() {
-        let geom = yanmar();
-        let ht = MotoredHeatTransfer { t_wall_k: 400.0, scale: 1.0 };
-        let case = ClosedMotoredCase {
-            geom: geom.clone(),
-            ivc_deg: -122.0,
-            evo_deg: 144.0,
-            speed_rpm: 1800.0,
-            p_ivc_pa: 1.0e5,
-            t_ivc_k: 320.0,
-            heat: Some(ht.clone()),
-            blowby_cda_m2: 0.0,
-            p_crankcase_pa: 1.0e5,
-        };
-        let angles: Vec<f64> = (0..=1330).map(|i| -122.0 + 0.2 * i as f64).collect();
-        let s = solve_closed_motored(&case, &angles, 1e-10).unwrap();
+        let (geom, ht, angles, s) = model_motored_trace();
         let clean: Vec<f64> = s.p_pa.iter().map(|p| p * 1e-5).collect();
         let i0 = angles.iter().position(|a| (*a + 120.0).abs() < 1e-9).unwrap();
         let opts = HeatReleaseOptions {
