@@ -5,6 +5,7 @@
 use super::{BLUE, Figure, GREEN, GREY, RED, msg, padded_range};
 use crate::pressure::heat_release::{HeatReleaseSummary, HeatReleaseTrace};
 use plotters::coord::Shift;
+use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 
 /// Data of the heat-release figure.
@@ -59,12 +60,7 @@ impl Figure for HeatReleaseFigure {
             ("wall (Woschni)", &t.wall_j_per_deg, GREEN),
             ("gross", &t.gross_j_per_deg, RED),
         ];
-        for (name, y, col) in rates {
-            c.draw_series(LineSeries::new(t.theta_deg.iter().copied().zip(y.iter().copied()), col.stroke_width(2)))
-                .map_err(msg)?
-                .label(name)
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], col.stroke_width(2)));
-        }
+        draw_lines(&mut c, &t.theta_deg, &rates)?;
         c.configure_series_labels().border_style(BLACK).background_style(WHITE).draw().map_err(msg)?;
         let (q0, q1) = padded_range(t.net_cum_j.iter().chain(&t.gross_cum_j));
         let mut c = ChartBuilder::on(&bottom)
@@ -77,12 +73,7 @@ impl Figure for HeatReleaseFigure {
             .build_cartesian_2d(x0..x1, q0..q1)
             .map_err(msg)?;
         c.configure_mesh().x_desc("crank angle [° ATDC]").y_desc("Q [J]").draw().map_err(msg)?;
-        for (name, y, col) in [("net", &t.net_cum_j, BLUE), ("gross", &t.gross_cum_j, RED)] {
-            c.draw_series(LineSeries::new(t.theta_deg.iter().copied().zip(y.iter().copied()), col.stroke_width(2)))
-                .map_err(msg)?
-                .label(name)
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], col.stroke_width(2)));
-        }
+        draw_lines(&mut c, &t.theta_deg, &[("net", &t.net_cum_j, BLUE), ("gross", &t.gross_cum_j, RED)])?;
         if self.fired {
             let s = &self.summary;
             // Labels at staggered heights: CA10 and CA50 are often a few degrees apart.
@@ -109,4 +100,20 @@ impl Figure for HeatReleaseFigure {
             .map_err(msg)?;
         Ok(())
     }
+}
+
+/// Draw each `(name, y, colour)` of `lines` against `theta` as a 2 px line with its legend
+/// entry.
+fn draw_lines<DB: DrawingBackend>(
+    c: &mut ChartContext<'_, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>,
+    theta: &[f64],
+    lines: &[(&str, &Vec<f64>, RGBColor)],
+) -> Result<(), String> {
+    for &(name, y, col) in lines {
+        c.draw_series(LineSeries::new(theta.iter().copied().zip(y.iter().copied()), col.stroke_width(2)))
+            .map_err(msg)?
+            .label(name)
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], col.stroke_width(2)));
+    }
+    Ok(())
 }

@@ -118,7 +118,8 @@ pub struct HeatReleaseSummary {
     /// Gross release over the window \[J\].
     pub gross_j: f64,
     /// Gross release from the minimum of its cumulative before the peak rate to the maximum
-    /// after it: the burn's heat release \[J\].
+    /// after it (or between [`HeatReleaseOptions::burn_bounds_deg`] where given): the burn's
+    /// heat release \[J\].
     pub burn_j: f64,
     /// Where the burn starts and ends \[° ATDC\] (see [`HeatReleaseOptions::burn_bounds_deg`]).
     pub burn_bounds_deg: (f64, f64),
@@ -306,14 +307,8 @@ pub fn analyse(
     let wall_cum = cum(&tr.wall_j_per_deg);
     let last_of = |v: &[f64]| v.last().copied().unwrap_or(0.0);
     let (ipk, mut i_lo, mut i_hi) = burn_bounds(&tr);
-    if let Some((a, b)) = opts.burn_bounds_deg {
-        // The samples nearest the given angles (the cycles share the ensemble's grid).
-        let nearest = |x: f64| {
-            (0..tr.theta_deg.len())
-                .min_by(|&i, &j| (tr.theta_deg[i] - x).abs().total_cmp(&(tr.theta_deg[j] - x).abs()))
-                .unwrap_or(0)
-        };
-        (i_lo, i_hi) = (nearest(a), nearest(b));
+    if let Some(bounds) = opts.burn_bounds_deg {
+        (i_lo, i_hi) = bound_indices(&tr, bounds);
     }
     let g = &tr.gross_cum_j;
     let burn = g[i_hi] - g[i_lo];
@@ -379,6 +374,17 @@ fn burn_bounds(tr: &HeatReleaseTrace) -> (usize, usize, usize) {
     (ipk, i_lo, i_hi)
 }
 
+/// Indices of the samples of `tr` nearest the angles `bounds` \[° ATDC\] (the cycles of a
+/// file share the ensemble's grid, so a summary's `burn_bounds_deg` are sample angles).
+fn bound_indices(tr: &HeatReleaseTrace, bounds: (f64, f64)) -> (usize, usize) {
+    let nearest = |x: f64| {
+        (0..tr.theta_deg.len())
+            .min_by(|&i, &j| (tr.theta_deg[i] - x).abs().total_cmp(&(tr.theta_deg[j] - x).abs()))
+            .unwrap_or(0)
+    };
+    (nearest(bounds.0), nearest(bounds.1))
+}
+
 /// The [`WiebeFit`] of an analysed trace `tr` with its summary `s` (None without a burn).
 /// Kept out of [`analyse`] so that the cycle-by-cycle analysis does not fit 60 curves
 /// nobody reads.
@@ -386,7 +392,7 @@ pub fn wiebe_of(tr: &HeatReleaseTrace, s: &HeatReleaseSummary) -> Option<WiebeFi
     if tr.gross_cum_j.is_empty() || s.burn_j.is_nan() || s.burn_j <= 0.0 {
         return None;
     }
-    let (_, i_lo, i_hi) = burn_bounds(tr);
+    let (i_lo, i_hi) = bound_indices(tr, s.burn_bounds_deg);
     let g = &tr.gross_cum_j;
     let xb: Vec<f64> = (i_lo..=i_hi).map(|j| (g[j] - g[i_lo]) / s.burn_j).collect();
     fit_wiebe(&tr.theta_deg[i_lo..=i_hi], &xb, s.ca10_deg, s.ca90_deg)
@@ -701,7 +707,7 @@ pub fn summary_text(r: &HeatReleaseReport, out: &std::path::Path) -> String {
     }
     if let (false, Some(w)) = (r.motored, &s.wiebe) {
         t += &format!(
-            "  Wiebe fit (a = 6.908): start {:.2}° ATDC, duration {:.2}°, m {:.3}; RMS of the burn fraction {:.4}\n",
+            "  Wiebe fit (a = {WIEBE_A:.3}): start {:.2}° ATDC, duration {:.2}°, m {:.3}; RMS of the burn fraction {:.4}\n",
             w.start_deg, w.duration_deg, w.m, w.rms
         );
     }

@@ -31,44 +31,34 @@ impl Param {
     pub fn new(pointer: impl Into<String>, origin: impl Into<String>) -> Self {
         Param { pointer: Cow::Owned(pointer.into()), origin: Cow::Owned(origin.into()) }
     }
+
+    /// A constant of the built-in list.
+    pub const fn fixed(pointer: &'static str, origin: &'static str) -> Self {
+        Param { pointer: Cow::Borrowed(pointer), origin: Cow::Borrowed(origin) }
+    }
 }
 
 /// The default constants: the paper's inertias and load curve, the calibrated constants
 /// (README *Calibration*) and the unconfirmed first guesses the transients depend on.
 pub const DEFAULT_PARAMS: [Param; 18] = [
-    Param { pointer: Cow::Borrowed("/crankshaft/total_inertia_kg_m2"), origin: Cow::Borrowed("paper (Table 1)") },
-    Param { pointer: Cow::Borrowed("/turbocharger/inertia_kg_m2"), origin: Cow::Borrowed("paper (Table 1)") },
-    Param {
-        pointer: Cow::Borrowed("/brake/full_load_torque_nm"),
-        origin: Cow::Borrowed("paper (Table 1); the reference of load %"),
-    },
-    Param { pointer: Cow::Borrowed("/brake/fill_time_constant_s"), origin: Cow::Borrowed("calibrated (boost delay)") },
-    Param { pointer: Cow::Borrowed("/governor/gain_pct_per_rpm"), origin: Cow::Borrowed("calibrated (final droop)") },
-    Param { pointer: Cow::Borrowed("/governor/natural_frequency_rad_s"), origin: Cow::Borrowed("first guess") },
-    Param { pointer: Cow::Borrowed("/governor/damping_ratio"), origin: Cow::Borrowed("first guess") },
-    Param {
-        pointer: Cow::Borrowed("/pump/fuel_mg_per_stroke"),
-        origin: Cow::Borrowed("calibrated (full-load torque)"),
-    },
-    Param { pointer: Cow::Borrowed("/injection/soi_deg_btdc"), origin: Cow::Borrowed("calibrated (steady targets)") },
-    Param { pointer: Cow::Borrowed("/friction/fmep_ref_bar"), origin: Cow::Borrowed("calibrated (steady targets)") },
-    Param { pointer: Cow::Borrowed("/heat_transfer/annand_a"), origin: Cow::Borrowed("calibrated (steady targets)") },
-    Param {
-        pointer: Cow::Borrowed("/heat_transfer/prechamber_multiplier"),
-        origin: Cow::Borrowed("calibrated (steady targets)"),
-    },
-    Param {
-        pointer: Cow::Borrowed("/turbocharger/turbine_flow_scale"),
-        origin: Cow::Borrowed("calibrated (boost, turbocharger speed)"),
-    },
-    Param {
-        pointer: Cow::Borrowed("/turbocharger/turbine_efficiency_scale"),
-        origin: Cow::Borrowed("calibrated (boost, turbocharger speed)"),
-    },
-    Param { pointer: Cow::Borrowed("/combustion/whitehouse_way/k_prep"), origin: Cow::Borrowed("first guess") },
-    Param { pointer: Cow::Borrowed("/combustion/whitehouse_way/k_react"), origin: Cow::Borrowed("set by hand") },
-    Param { pointer: Cow::Borrowed("/combustion/ignition_delay/multiplier"), origin: Cow::Borrowed("first guess") },
-    Param { pointer: Cow::Borrowed("/smoke/s1"), origin: Cow::Borrowed("first guess") },
+    Param::fixed("/crankshaft/total_inertia_kg_m2", "paper (Table 1)"),
+    Param::fixed("/turbocharger/inertia_kg_m2", "paper (Table 1)"),
+    Param::fixed("/brake/full_load_torque_nm", "paper (Table 1); the reference of load %"),
+    Param::fixed("/brake/fill_time_constant_s", "calibrated (boost delay)"),
+    Param::fixed("/governor/gain_pct_per_rpm", "calibrated (final droop)"),
+    Param::fixed("/governor/natural_frequency_rad_s", "first guess"),
+    Param::fixed("/governor/damping_ratio", "first guess"),
+    Param::fixed("/pump/fuel_mg_per_stroke", "calibrated (full-load torque)"),
+    Param::fixed("/injection/soi_deg_btdc", "calibrated (steady targets)"),
+    Param::fixed("/friction/fmep_ref_bar", "calibrated (steady targets)"),
+    Param::fixed("/heat_transfer/annand_a", "calibrated (steady targets)"),
+    Param::fixed("/heat_transfer/prechamber_multiplier", "calibrated (steady targets)"),
+    Param::fixed("/turbocharger/turbine_flow_scale", "calibrated (boost, turbocharger speed)"),
+    Param::fixed("/turbocharger/turbine_efficiency_scale", "calibrated (boost, turbocharger speed)"),
+    Param::fixed("/combustion/whitehouse_way/k_prep", "first guess"),
+    Param::fixed("/combustion/whitehouse_way/k_react", "set by hand"),
+    Param::fixed("/combustion/ignition_delay/multiplier", "first guess"),
+    Param::fixed("/smoke/s1", "first guess"),
 ];
 
 /// One (constant, validation row) pair.
